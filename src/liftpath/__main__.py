@@ -1,0 +1,3 @@
+from liftpath.cli import main
+
+main()

@@ -1,0 +1,230 @@
+"""The ``liftpath`` command line.
+
+Every command that meets bad input prints one line, ``liftpath: error: <what is wrong>``, on
+standard error and exits with status 2.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from liftpath.errors import LiftpathError
+
+app = typer.Typer(
+    help="Plan the lifting paths of tower cranes that share a modular construction site.",
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    add_completion=False,
+)
+site_app = typer.Typer(help="Site files: write, check and describe them.", no_args_is_help=True)
+app.add_typer(site_app, name="site")
+console = Console(width=max(Console().width, 120))
+
+SiteArg = Annotated[
+    Path | None,
+    typer.Argument(help="site file (JSON or YAML); the embedded case study if left out"),
+]
+
+
+def load_site_or_default(path: Path | None) -> object:
+    """A site file, or the embedded case study."""
+    from liftpath.site import load_site
+    from liftpath.site.casestudy import case_study
+
+    return case_study() if path is None else load_site(path)
+
+
+@site_app.command("schema")
+def site_schema(
+    output: Annotated[Path | None, typer.Option("-o", "--output", help="write here")] = None,
+) -> None:
+    """Print (or write) the JSON Schema of liftpath-site/1 files."""
+    from liftpath.files import atomic_write
+    from liftpath.site import SITE_SCHEMA
+
+    text = json.dumps(SITE_SCHEMA, indent=2) + "\n"
+    if output is None:
+        sys.stdout.write(text)
+    else:
+        atomic_write(output, text)
+
+
+@site_app.command("validate")
+def site_validate(file: Annotated[Path, typer.Argument(help="site file to check")]) -> None:
+    """Check a site file: schema, units, references, reach, load chart, crane stagger."""
+    from liftpath.site import load_site
+
+    site = load_site(file)
+    console.print(
+        f"{file}: ok: {site.name} ({len(site.cranes)} cranes, {len(site.obstacles)} obstacles, "
+        f"{len(site.modules)} modules)",
+        highlight=False,
+    )
+
+
+@site_app.command("casestudy")
+def site_casestudy(
+    output: Annotated[
+        Path, typer.Option("-o", "--output", help="site file to write (.yaml/.json)")
+    ],
+    storey: Annotated[int, typer.Option(help="storey in progress (1-42)")] = 7,
+) -> None:
+    """Write the embedded case-study site (storey 7 in progress by default)."""
+    from liftpath.site import save_site
+    from liftpath.site.casestudy import STOREYS, case_study
+
+    if not 1 <= storey <= STOREYS:
+        raise LiftpathError(f"--storey: must be 1-{STOREYS}, got {storey}")
+    save_site(case_study(storey), output)
+    console.print(f"wrote {output}", highlight=False)
+
+
+def parse_configuration(text: str, crane_ids: tuple[str, ...]) -> tuple[str, np.ndarray]:
+    """``"TC1=30,20,10"`` (slew deg, trolley m, hook depth m) -> ("TC1", q in SI)."""
+    name, sep, values = text.partition("=")
+    parts = values.split(",")
+    if not sep or len(parts) != 3:
+        raise LiftpathError(f"--q {text!r}: expected CRANE=SLEW_DEG,TROLLEY_M,HOOK_M")
+    if name not in crane_ids:
+        raise LiftpathError(
+            f"--q {text!r}: unknown crane {name!r} (cranes: {', '.join(crane_ids)})"
+        )
+    try:
+        slew, trolley, hook = (float(p) for p in parts)
+    except ValueError:
+        raise LiftpathError(f"--q {text!r}: values must be numbers") from None
+    if not all(math.isfinite(v) for v in (slew, trolley, hook)):
+        raise LiftpathError(f"--q {text!r}: values must be finite")
+    return name, np.array([math.radians(slew), trolley, hook])
+
+
+def _check_in_ranges(site: object, q: np.ndarray) -> None:
+    for crane, (_, r, h) in zip(site.cranes, q, strict=True):
+        (r0, r1), (h0, h1) = crane.trolley_range, crane.hook_range
+        if not r0 <= r <= r1:
+            raise LiftpathError(f"--q {crane.id}: trolley {r:g} m is outside {r0:g}-{r1:g} m")
+        if not h0 <= h <= h1:
+            raise LiftpathError(f"--q {crane.id}: hook depth {h:g} m is outside {h0:g}-{h1:g} m")
+
+
+def print_clearance(report: dict) -> None:
+    """The clearance report as tables."""
+    table = Table(title=f"External clearance (rule {report['rules']['min_clearance_m']} m)")
+    for column in (
+        "crane",
+        "slew°",
+        "trolley m",
+        "hook m",
+        "load",
+        "clearance m",
+        "nearest",
+        "part",
+        "rule",
+    ):
+        table.add_column(column)
+    for c in report["cranes"]:
+        q = c["q"]
+        table.add_row(
+            c["id"],
+            f"{q['slew_deg']:.1f}",
+            f"{q['trolley_m']:.2f}",
+            f"{q['hook_m']:.2f}",
+            c["module"] or "-",
+            f"{c['external_clearance_m']:.3f}",
+            c["nearest_obstacle"],
+            c["closest_part"],
+            "[green]ok[/]" if c["external_ok"] else "[red]VIOLATED[/]",
+        )
+    console.print(table)
+    if report["internal"]:
+        sep = report["rules"]["min_crane_separation_m"]
+        table = Table(title=f"Internal clearance (rule {sep} m)")
+        for column in ("cranes", "clearance m", "parts", "rule"):
+            table.add_column(column)
+        for p in report["internal"]:
+            table.add_row(
+                " / ".join(p["cranes"]),
+                f"{p['clearance_m']:.3f}",
+                " / ".join(p["parts"]),
+                "[green]ok[/]" if p["ok"] else "[red]VIOLATED[/]",
+            )
+        console.print(table)
+    console.print(f"verdict: {report['verdict']}", highlight=False)
+
+
+@app.command("clearance")
+def clearance_command(
+    site_file: SiteArg = None,
+    q: Annotated[
+        list[str] | None,
+        typer.Option("--q", help="CRANE=SLEW_DEG,TROLLEY_M,HOOK_M; cranes left out stay at start"),
+    ] = None,
+    loaded: Annotated[
+        list[str] | None, typer.Option(help="crane carrying its current module (repeatable)")
+    ] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="print JSON")] = False,
+) -> None:
+    """Clearances and rule verdicts for a configuration of every crane."""
+    from liftpath.scene import Scene, clearance_report
+
+    site = load_site_or_default(site_file)
+    scene = Scene.from_site(site)
+    config = np.array([c.start for c in site.cranes], float)
+    for text in q or []:
+        name, value = parse_configuration(text, scene.crane_ids)
+        config[scene.crane_ids.index(name)] = value
+    _check_in_ranges(site, config)
+    carrying = np.zeros(len(scene.crane_ids), bool)
+    for name in loaded or []:
+        if name not in scene.crane_ids:
+            raise LiftpathError(f"--loaded: unknown crane {name!r}")
+        k = scene.crane_ids.index(name)
+        if scene.lift_modules[k] is None:
+            raise LiftpathError(f"--loaded {name}: the crane has no current lift")
+        carrying[k] = True
+    report = clearance_report(scene, config, carrying)
+    if as_json:
+        sys.stdout.write(json.dumps(report, indent=2) + "\n")
+    else:
+        print_clearance(report)
+
+
+@app.command("demo")
+def demo(
+    out: Annotated[Path, typer.Option("-o", "--out", help="output folder")] = Path("out"),
+) -> None:
+    """The main job: build the case-study site and report its clearances at the start."""
+    from liftpath.scene import Scene, clearance_report
+    from liftpath.site import save_site
+    from liftpath.site.casestudy import case_study
+
+    site = case_study()
+    path = save_site(site, out / "casestudy.site.yaml")
+    console.print(f"[bold]{site.name}[/]")
+    console.print(
+        f"wrote {path}: {len(site.cranes)} cranes, {len(site.obstacles)} obstacles, "
+        f"{len(site.modules)} modules to lift; current lifts {', '.join(site.current_lifts)}",
+        highlight=False,
+    )
+    scene = Scene.from_site(site)
+    print_clearance(clearance_report(scene, np.array([c.start for c in site.cranes])))
+
+
+def main() -> None:
+    """Entry point: run the app, turning bad input into one line and exit status 2."""
+    try:
+        app()
+    except LiftpathError as e:
+        Console(stderr=True).print(
+            f"liftpath: error: {e}", highlight=False, markup=False, soft_wrap=True
+        )
+        sys.exit(2)

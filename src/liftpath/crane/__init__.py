@@ -1,0 +1,1 @@
+"""Tower-crane kinematics, limits, load chart and the crane's parts as boxes."""

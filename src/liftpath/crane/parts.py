@@ -1,0 +1,99 @@
+"""A crane's parts as VA-OBBs, for any configuration.
+
+Parts, in this order along the second axis of ``crane_boxes``:
+mast, jib, counter-jib (with its counterweight), trolley, hoist rope, hook block, load.
+The load hangs ``rigging_height`` below the hook point with its long axis along the jib and its
+bottom horizontal (the lift's standing assumptions); where a crane carries nothing the load box is
+still returned and ``part_mask`` switches it off.
+"""
+
+from __future__ import annotations
+
+import chex
+import jax.numpy as jnp
+
+from liftpath.crane.params import CraneParams
+
+PART_NAMES = ("mast", "jib", "counter_jib", "trolley", "rope", "hook", "load")
+MAST, JIB, COUNTER_JIB, TROLLEY, ROPE, HOOK, LOAD = range(len(PART_NAMES))
+HANGING_PARTS = (ROPE, HOOK, LOAD)
+"""parts that hang below the jib and so can meet the crane's own mast"""
+ROPE_HALF_WIDTH = 0.05
+HOOK_HALF_WIDTH = 0.4
+
+
+def _box(
+    cx: chex.Array,
+    cy: chex.Array,
+    cz: chex.Array,
+    hx: chex.Array,
+    hy: chex.Array,
+    hz: chex.Array,
+    yaw: chex.Array,
+) -> chex.Array:
+    return jnp.stack(jnp.broadcast_arrays(cx, cy, cz, hx, hy, hz, yaw), -1)
+
+
+def crane_boxes(p: CraneParams, q: chex.Array, load_size: chex.Array) -> chex.Array:
+    """Boxes (n, 7 parts, 7) of every crane's parts at q (n, 3); load_size (n, 3) = L, W, H."""
+    phi, r, h = q[..., 0], q[..., 1], q[..., 2]
+    bx, by, zj = p.base[..., 0], p.base[..., 1], p.jib_z
+    c, s = jnp.cos(phi), jnp.sin(phi)
+    depth, jib_w = p.geom("jib_depth"), p.geom("jib_width")
+    drop, trolley_h = p.geom("counterweight_drop"), p.geom("trolley_height")
+    hook_h, rigging = p.geom("hook_block_height"), p.geom("rigging_height")
+    half_mast = 0.5 * p.geom("mast_width")
+    z_hook = zj - h
+    rope_top, rope_bottom = zj - trolley_h, z_hook + hook_h
+    length, width, height = load_size[..., 0], load_size[..., 1], load_size[..., 2]
+    xr, yr = bx + r * c, by + r * s
+
+    half_jib, half_cj = 0.5 * p.jib_length, 0.5 * p.counter_jib_length
+    boxes = [
+        _box(bx, by, 0.5 * zj, half_mast, half_mast, 0.5 * zj, 0.0),
+        _box(
+            bx + half_jib * c,
+            by + half_jib * s,
+            zj + 0.5 * depth,
+            half_jib,
+            0.5 * jib_w,
+            0.5 * depth,
+            phi,
+        ),
+        _box(
+            bx - half_cj * c,
+            by - half_cj * s,
+            zj + 0.5 * (depth - drop),
+            half_cj,
+            0.5 * jib_w,
+            0.5 * (depth + drop),
+            phi,
+        ),
+        _box(
+            xr,
+            yr,
+            zj - 0.5 * trolley_h,
+            0.5 * p.geom("trolley_length"),
+            0.5 * jib_w,
+            0.5 * trolley_h,
+            phi,
+        ),
+        _box(
+            xr,
+            yr,
+            0.5 * (rope_top + rope_bottom),
+            ROPE_HALF_WIDTH,
+            ROPE_HALF_WIDTH,
+            jnp.maximum(0.5 * (rope_top - rope_bottom), 1e-3),
+            phi,
+        ),
+        _box(xr, yr, z_hook + 0.5 * hook_h, HOOK_HALF_WIDTH, HOOK_HALF_WIDTH, 0.5 * hook_h, phi),
+        _box(xr, yr, z_hook - rigging - 0.5 * height, 0.5 * length, 0.5 * width, 0.5 * height, phi),
+    ]
+    return jnp.stack(boxes, -2)
+
+
+def part_mask(loaded: chex.Array) -> chex.Array:
+    """(n, 7) true for the parts that exist: all of them, the load only where loaded."""
+    present = jnp.ones((*loaded.shape, len(PART_NAMES)), bool)
+    return present.at[..., LOAD].set(loaded)
