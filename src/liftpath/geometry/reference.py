@@ -44,9 +44,12 @@ def _plan_signed_distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     p, q = diff[..., _PAIRS[:, 0], :], diff[..., _PAIRS[:, 1], :]
     seg = q - p
     normals = np.stack([seg[..., 1], -seg[..., 0]], -1)
-    normals /= np.maximum(np.linalg.norm(normals, axis=-1, keepdims=True), 1e-300)
+    length = np.linalg.norm(normals, axis=-1, keepdims=True)
+    degenerate = np.concatenate([length[..., 0] < 1e-9] * 2, -1)  # coincident points
+    normals = normals / np.maximum(length, 1e-300)
     normals = np.concatenate([normals, -normals], -2)  # (..., 240, 2)
     support = np.max(np.einsum("...kd,...nd->...kn", normals, diff), -1)  # (..., 240)
+    support = np.where(degenerate, np.inf, support)
     least_support = np.min(support, -1)
     outside = least_support < 0.0
     distance = np.min(_segment_distance_to_origin(p, q), -1)

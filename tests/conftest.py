@@ -1,0 +1,30 @@
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, settings
+
+from liftpath.site.casestudy import case_study
+
+settings.register_profile(
+    "liftpath", deadline=None, max_examples=200, suppress_health_check=[HealthCheck.too_slow]
+)
+settings.load_profile("liftpath")
+
+
+@pytest.fixture(scope="session")
+def site():
+    return case_study()
+
+
+@pytest.fixture(scope="session")
+def scene(site):
+    from liftpath.scene import Scene
+
+    return Scene.from_site(site)
+
+
+def random_boxes(rng: np.random.Generator, n: int, spread: float = 8.0) -> np.ndarray:
+    """n random VA-OBBs (n, 7), about a third of pairs overlapping at spread 8 m."""
+    centre = rng.uniform(-spread, spread, (n, 3))
+    half = rng.uniform(0.05, 5.0, (n, 3))
+    yaw = rng.uniform(-np.pi, np.pi, (n, 1))
+    return np.concatenate([centre, half, yaw], 1)
