@@ -1,0 +1,66 @@
+"""Dual-crane environment throughput: steps per second at several batch sizes.
+
+Stage C3 on the case study (both cranes moving, every obstacle, exact clearances below the cap),
+random actions, automatic resets, the whole rollout jitted as one ``lax.scan``.
+Run: python benchmarks/env_throughput.py [--quick]
+"""
+
+from __future__ import annotations
+
+import sys
+
+import jax
+from record import median_seconds, record
+
+import liftpath.env as lenv
+
+STEPS = 200
+
+
+def rollout_fn(env: lenv.DualCraneEnv, params: lenv.EnvParams, batch: int):
+    step = jax.vmap(env.step, in_axes=(0, 0, 0, None))
+
+    def run(key: jax.Array) -> jax.Array:
+        keys = jax.random.split(key, batch)
+        _, state = jax.vmap(env.reset, in_axes=(0, None))(keys, params)
+
+        def body(carry, _):
+            state, key = carry
+            key, k_act, k_step = jax.random.split(key, 3)
+            action = jax.random.uniform(k_act, (batch, env.n_cranes, 3), minval=-1, maxval=1)
+            _, state, reward, *_ = step(jax.random.split(k_step, batch), state, action, params)
+            return (state, key), reward.sum()
+
+        (_, _), rewards = jax.lax.scan(body, (state, key), None, length=STEPS)
+        return rewards.sum()
+
+    return jax.jit(run)
+
+
+def main() -> None:
+    quick = "--quick" in sys.argv
+    env, params = lenv.make(stage="c3", n_tasks=256, seed=0)
+    lines = ["| parallel environments | dual-crane steps per second |", "|---:|---:|"]
+    best = 0.0
+    for batch in (1, 256) if quick else (1, 256, 1024, 4096):
+        run = rollout_fn(env, params, batch)
+        key = jax.random.PRNGKey(0)
+        run(key).block_until_ready()
+        seconds = median_seconds(lambda run=run: run(key).block_until_ready(), 3 if batch > 1 else 5)
+        rate = batch * STEPS / seconds
+        best = max(best, rate)
+        lines.append(f"| {batch:,} | {rate:,.0f} |")
+        print(lines[-1], flush=True)
+    hanging = params.sweep.hanging.shape[-1]
+    lines += [
+        "",
+        f"Best: {best:,.0f} steps/s. Stage C3, case study ({params.sweep.obstacles.shape[0] - 1} "
+        f"obstacles; each hanging part is measured against at most {hanging} of them, the lists "
+        f"of its slew sector and trolley band), random actions, {STEPS}-step jitted scans.",
+    ]
+    if not quick:
+        record("Environment throughput", lines)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,308 @@
+"""The dual-crane environment: a pure, jittable MDP over the sweep tables (gymnax style).
+
+``env.reset(key, params) -> (obs, state)`` and
+``env.step(key, state, action, params) -> (obs, state, reward, terminated, truncated, info)``.
+Arrays carry the cranes as their leading axis: ``action`` is (n_cranes, 3) in [-1, 1] (slew,
+trolley, hoist), ``obs`` (n_cranes, OBS_SIZE), ``reward`` (n_cranes,). ``terminated`` is set when
+every moving crane has set its module down or a clearance rule is breached; ``truncated`` at the
+time limit. A finished episode resets itself inside ``step`` (the observation returned is then the
+new episode's; ``info`` keeps the finished one's figures).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import chex
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from liftpath.crane.kinematics import hook_position, step_motion, within, wrap_angle
+from liftpath.crane.params import crane_params
+from liftpath.env.observe import OBS_SIZE, nearest_direction, observe
+from liftpath.env.reward import RewardConfig, max_step_penalty, reward_terms
+from liftpath.env.types import EnvParams, EnvState, TaskPool, pack_tasks, unpack_task
+from liftpath.site.model import Site
+from liftpath.sweep import capped_clearance, sweep_tables
+
+
+@dataclass(frozen=True)
+class DualCraneEnv:
+    """The environment's static configuration; everything that varies lives in EnvParams."""
+
+    n_cranes: int = 2
+    obs_size: int = OBS_SIZE
+
+    def reset(self, key: chex.PRNGKey, params: EnvParams) -> tuple[chex.Array, EnvState]:
+        """Draw a task from the pool; its first observation was computed with the pool."""
+        task = jax.random.randint(key, (), 0, params.task_table.shape[0])
+        state = _initial_state(params, task)
+        return _task_fields(state).start_obs, state
+
+    def step(
+        self, key: chex.PRNGKey, state: EnvState, action: chex.Array, params: EnvParams
+    ) -> tuple[chex.Array, EnvState, chex.Array, chex.Array, chex.Array, dict]:
+        obs, new_state, reward, terminated, truncated, info = _step(params, state, action)
+        reset_obs, reset_state = self.reset(key, params)
+        over = terminated | truncated
+        new_state = jax.tree_util.tree_map(
+            lambda a, b: jnp.where(over, a, b), reset_state, new_state
+        )
+        obs = jnp.where(over, reset_obs, obs)
+        return obs, new_state, reward, terminated, truncated, info
+
+    def step_no_reset(
+        self, state: EnvState, action: chex.Array, params: EnvParams
+    ) -> tuple[chex.Array, EnvState, chex.Array, chex.Array, chex.Array, dict]:
+        """One step without the automatic reset (for evaluation and rollouts to a plan)."""
+        return _step(params, state, action)
+
+
+def _task_fields(state: EnvState) -> TaskPool:
+    return unpack_task(state.task_row, state.q.shape[0])
+
+
+def _initial_state(params: EnvParams, task: chex.Array) -> EnvState:
+    row = params.task_table[task]
+    n = params.cranes.base.shape[0]
+    t = unpack_task(row, n)
+    return EnvState(
+        q=t.start_q,
+        v=jnp.zeros((n, 3)),
+        loaded=jnp.zeros((n,), bool),
+        done=jnp.zeros((n,), bool),
+        task=task,
+        task_row=row,
+        t=jnp.zeros((), jnp.int32),
+        episode_return=jnp.zeros((n,)),
+    )
+
+
+def _clearance(params: EnvParams, state: EnvState) -> object:
+    t = _task_fields(state)
+    resting = jnp.where(state.done[:, None], t.module_at_place, t.module_at_pick)
+    resting_here = t.present & ~state.loaded
+    return capped_clearance(
+        params.sweep,
+        params.cranes,
+        params.rules,
+        state.q,
+        state.loaded,
+        t.present,
+        t.load_size,
+        t.corridors,
+        resting,
+        resting_here,
+        params.clearance_cap,
+    )
+
+
+def _error(params: EnvParams, state: EnvState) -> chex.Array:
+    t = _task_fields(state)
+    target = jnp.where(state.loaded[:, None], t.place_q, t.pick_q)
+    error = target - state.q
+    return error.at[:, 0].set(wrap_angle(error[:, 0]))
+
+
+def _internal_per_crane(clr: object, n: int) -> tuple[chex.Array, chex.Array]:
+    if n == 1:
+        return jnp.full((1,), 1.0e6), jnp.zeros((1,), bool)
+    return jnp.repeat(clr.internal, 2), jnp.repeat(~clr.internal_ok, 2)
+
+
+def _observe(params: EnvParams, state: EnvState, clr: object) -> tuple[chex.Array, chex.Array]:
+    t = _task_fields(state)
+    n = state.q.shape[0]
+    internal, _ = _internal_per_crane(clr, n)
+    error = _error(params, state)
+    direction = nearest_direction(clr.nearest_part, clr.nearest_obstacle)
+    obs = observe(
+        params.cranes,
+        state.q,
+        state.v,
+        error,
+        state.loaded,
+        state.done,
+        t.present,
+        clr.external,
+        direction,
+        internal,
+        params.clearance_cap,
+    )
+    return obs, error
+
+
+def _step(params: EnvParams, state: EnvState, action: chex.Array) -> tuple:
+    t = _task_fields(state)
+    n = state.q.shape[0]
+    action = jnp.where(t.active[:, None], jnp.clip(action, -1.0, 1.0), 0.0)
+    q, v = step_motion(params.cranes, state.q, state.v, action, params.dt)
+    hook = hook_position(params.cranes, q)
+    working = t.active & ~state.done
+    attached = working & ~state.loaded & within(hook, t.pick_hook, params.cranes.attach_distance)
+    released = working & state.loaded & within(hook, t.place_hook, params.cranes.release_distance)
+    loaded = (state.loaded | attached) & ~released
+    done = state.done | released
+    moved = state.replace(q=q, v=v, loaded=loaded, done=done, t=state.t + 1)
+
+    clr = _clearance(params, moved)
+    obs, error = _observe(params, moved, clr)
+    internal, internal_hit = _internal_per_crane(clr, n)
+    external_hit = t.present & ~clr.external_ok
+    internal_hit = internal_hit & t.present
+    collided = jnp.any(external_hit | internal_hit)
+    finished = jnp.all(done | ~t.active)
+    steps_left = (params.max_steps - moved.t).astype(jnp.float32)
+    terms = reward_terms(
+        params.reward,
+        error,
+        action,
+        t.active & ~done,
+        attached,
+        released,
+        clr.external,
+        external_hit,
+        internal,
+        internal_hit,
+        t.active,
+        params.step_penalty * steps_left,
+    )
+    reward = jnp.sum(terms, -1)
+    terminated = collided | finished
+    truncated = (moved.t >= params.max_steps) & ~terminated
+    moved = moved.replace(episode_return=state.episode_return + reward)
+    info = {
+        "reward_terms": terms,
+        "external_clearance": clr.external,
+        "internal_clearance": clr.internal,
+        "nearest_obstacle": clr.external_id,
+        "collision": collided,
+        "success": finished & ~collided,
+        "attached": attached,
+        "released": released,
+        "episode_return": moved.episode_return,
+        "episode_length": moved.t,
+        "q": q,
+        "loaded": loaded,
+        "action": action,
+    }
+    return obs, moved, reward, terminated, truncated, info
+
+
+def make_params(
+    site: Site,
+    tasks: TaskPool,
+    reward: RewardConfig | None = None,
+    dt: float = 0.5,
+    max_steps: int = 500,
+    clearance_cap: float = 5.0,
+) -> EnvParams:
+    """Compile a site and a task pool into environment parameters."""
+    reward = reward or RewardConfig()
+    largest = np.max(np.asarray(tasks.load_size).reshape(-1, 3), 0)
+    sweep = sweep_tables(
+        site.cranes, site.obstacles, tuple(float(x) for x in largest), cap=clearance_cap
+    )
+    r_err = max(c.trolley_range[1] - c.trolley_range[0] for c in site.cranes)
+    h_err = max(c.hook_range[1] - c.hook_range[0] for c in site.cranes)
+    rules = site.rules
+    params = EnvParams(
+        cranes=crane_params(site.cranes),
+        sweep=sweep,
+        tasks=tasks,
+        task_table=pack_tasks(tasks),
+        rules=jnp.array(
+            [
+                rules.min_clearance_m,
+                rules.min_crane_separation_m,
+                rules.corridor_radius_m,
+                rules.corridor_height_m,
+                rules.corridor_clearance_m,
+            ],
+            jnp.float32,
+        ),
+        reward=reward,
+        step_penalty=float(max_step_penalty(reward, r_err, h_err)),
+        dt=dt,
+        max_steps=max_steps,
+        clearance_cap=clearance_cap,
+    )
+    tasks = tasks.replace(start_obs=_start_observations(params))
+    return params.replace(tasks=tasks, task_table=pack_tasks(tasks))
+
+
+def _start_observations(params: EnvParams) -> chex.Array:
+    def first(task: chex.Array) -> chex.Array:
+        state = _initial_state(params, task)
+        return _observe(params, state, _clearance(params, state))[0]
+
+    return jax.jit(jax.vmap(first))(jnp.arange(params.task_table.shape[0]))
+
+
+def safe_tasks(site: Site, tasks: TaskPool, margin: float = 1.0) -> np.ndarray:
+    """(p,) true for the tasks whose start breaks no rule and whose lifts leave the others room.
+
+    Each start is checked unloaded; then each moving crane at its pick and place configurations,
+    loaded, against the others at their starts, with ``margin`` metres to spare between cranes.
+    """
+    params = make_params(site, tasks)
+    separation = site.rules.min_crane_separation_m + margin
+
+    def safe(task: chex.Array) -> chex.Array:
+        state = _initial_state(params, task)
+        t = _task_fields(state)
+        start = _clearance(params, state)
+        ok = jnp.all(start.external_ok | ~t.present) & jnp.all(start.internal_ok)
+        for k in range(state.q.shape[0]):
+            for target in (t.pick_q, t.place_q):
+                at = state.replace(
+                    q=state.q.at[k].set(target[k]), loaded=state.loaded.at[k].set(True)
+                )
+                room = jnp.all(_clearance(params, at).internal >= separation)
+                ok &= room | ~t.active[k]
+        return ok
+
+    return np.asarray(jax.jit(jax.vmap(safe))(jnp.arange(tasks.start_q.shape[0])))
+
+
+def make(
+    env_id: str = "DualCrane-v0",
+    site: Site | str | None = None,
+    stage: str = "c3",
+    tasks: str | TaskPool = "random",
+    n_tasks: int = 256,
+    seed: int = 0,
+    **kwargs: object,
+) -> tuple[DualCraneEnv, EnvParams]:
+    """``env, params = make("DualCrane-v0", site=SITE, stage="c1" | "c2" | "c3")``.
+
+    ``site``: a Site, a site file, or None for the case study. ``tasks``: "random" (random lifts
+    of the site's modules, the default), "casestudy" (its current lifts), or a TaskPool.
+    Other keywords (``reward``, ``dt``, ``max_steps``, ``clearance_cap``) go to make_params.
+    """
+    from liftpath.env.tasks import case_study_tasks, random_lift_tasks
+    from liftpath.errors import LiftpathError
+
+    if env_id != "DualCrane-v0":
+        raise LiftpathError(f"unknown environment {env_id!r} (liftpath has 'DualCrane-v0')")
+    site = _resolve_site(site)
+    if isinstance(tasks, str):
+        if tasks == "random":
+            tasks = random_lift_tasks(site, stage, n_tasks, seed)
+        elif tasks == "casestudy":
+            tasks = case_study_tasks(site, stage)
+        else:
+            raise LiftpathError(f"tasks: unknown generator {tasks!r} (random or casestudy)")
+    return DualCraneEnv(n_cranes=len(site.cranes)), make_params(site, tasks, **kwargs)
+
+
+def _resolve_site(site: Site | str | None) -> Site:
+    from liftpath.site.casestudy import case_study
+    from liftpath.site.io import load_site
+
+    if site is None:
+        return case_study()
+    if isinstance(site, Site):
+        return site
+    return load_site(site)

@@ -1,0 +1,124 @@
+"""Observations: one vector of ``OBS_SIZE`` numbers per crane, the same layout in every stage.
+
+The other crane's block is zero in stage C1 (its "present" flag is 0), so that a network trained
+in C1 takes C2 and C3 observations unchanged. Every entry is normalised to about [-1, 1].
+
+| index | entry | unit before scaling | scale |
+|---|---|---|---|
+| 0, 1 | sin φ, cos φ of the slew | - | 1 |
+| 2 | trolley radius r | m | / r_max |
+| 3 | hook depth h | m | / h_max |
+| 4, 5, 6 | slew, trolley, hoist speed | rad/s, m/s, m/s | / top speed |
+| 7 | slew error to the target (wrapped) | rad | / π |
+| 8 | trolley error to the target | m | / r_max |
+| 9 | hook depth error to the target | m | / h_max |
+| 10 | carries its module | 0/1 | 1 |
+| 11 | has set its module down | 0/1 | 1 |
+| 12 | external clearance, exact up to the cap | m | / cap |
+| 13, 14, 15 | direction to the nearest obstacle (along jib, across, up) | - | unit; 0 past cap |
+| 16 | the other crane is on site | 0/1 | 1 |
+| 17, 18 | sin, cos of the other crane's slew | - | 1 |
+| 19 | its trolley radius | m | / its r_max |
+| 20 | its hook depth | m | / its h_max |
+| 21, 22, 23 | its slew, trolley, hook errors to its own target | rad, m, m | / π, r_max, h_max |
+| 24 | it carries its module | 0/1 | 1 |
+| 25 | internal clearance to it, exact up to the cap | m | / cap |
+| 26, 27 | its mast from this mast, in this crane's jib frame | m | / 100 m |
+
+The target is the pick-up point until the module is attached, then the set-down point.
+"""
+
+from __future__ import annotations
+
+import chex
+import jax
+import jax.numpy as jnp
+
+from liftpath.crane.params import CraneParams
+from liftpath.geometry.kernels import distance_components
+
+OBS_SIZE = 28
+SITE_SCALE = 100.0
+
+
+def nearest_direction(part: chex.Array, obstacle: chex.Array) -> chex.Array:
+    """Unit vectors (n, 3) from each crane's closest part toward its nearest obstacle.
+
+    The gradient of the exact distance with respect to the part's centre points away from the
+    obstacle; its negative is the direction in which the clearance shrinks fastest.
+    """
+
+    def distance(centre: chex.Array, p: chex.Array, o: chex.Array) -> chex.Array:
+        a = (*centre, *(p[i] for i in range(3, 8)))
+        return distance_components(a, tuple(o[i] for i in range(8)))
+
+    grad = jax.vmap(jax.grad(distance))(part[:, :3], part, obstacle)
+    norm = jnp.linalg.norm(grad, axis=-1, keepdims=True)
+    return -grad / jnp.maximum(norm, 1e-6)
+
+
+def observe(
+    cranes: CraneParams,
+    q: chex.Array,
+    v: chex.Array,
+    error: chex.Array,
+    loaded: chex.Array,
+    done: chex.Array,
+    present: chex.Array,
+    external: chex.Array,
+    direction: chex.Array,
+    internal: chex.Array,
+    cap: float,
+) -> chex.Array:
+    """Observations (n, OBS_SIZE) for two cranes (or one: then the other block is zero).
+
+    error (n, 3) target minus configuration; external (n,) and internal (n,) capped clearances;
+    direction (n, 3) world-frame unit vectors to the nearest obstacle.
+    """
+    n = q.shape[0]
+    phi = q[:, 0]
+    c, s = jnp.cos(phi), jnp.sin(phi)
+    r_max, h_max = cranes.q_max[:, 1], cranes.q_max[:, 2]
+    scale_err = jnp.stack([jnp.full_like(r_max, jnp.pi), r_max, h_max], -1)
+    along = direction[:, 0] * c + direction[:, 1] * s
+    across = direction[:, 1] * c - direction[:, 0] * s
+    beyond = external >= cap
+    f = loaded.astype(jnp.float32), done.astype(jnp.float32)
+    own = jnp.stack(
+        [
+            s,
+            c,
+            q[:, 1] / r_max,
+            q[:, 2] / h_max,
+            *(v / cranes.v_max).T,
+            *(error / scale_err).T,
+            f[0],
+            f[1],
+            jnp.clip(external / cap, -1.0, 1.0),
+            jnp.where(beyond, 0.0, along),
+            jnp.where(beyond, 0.0, across),
+            jnp.where(beyond, 0.0, direction[:, 2]),
+        ],
+        -1,
+    )
+    if n == 1:
+        return jnp.concatenate([own, jnp.zeros((1, OBS_SIZE - own.shape[1]))], -1)
+    other = jnp.array([1, 0])
+    offset = cranes.base[other] - cranes.base
+    present_other = present[other].astype(jnp.float32)
+    theirs = jnp.stack(
+        [
+            present_other,
+            s[other],
+            c[other],
+            q[other, 1] / r_max[other],
+            q[other, 2] / h_max[other],
+            *(error[other] / scale_err[other]).T,
+            f[0][other],
+            jnp.clip(internal / cap, -1.0, 1.0),
+            (offset[:, 0] * c + offset[:, 1] * s) / SITE_SCALE,
+            (offset[:, 1] * c - offset[:, 0] * s) / SITE_SCALE,
+        ],
+        -1,
+    )
+    return jnp.concatenate([own, theirs * present_other[:, None]], -1)

@@ -1,0 +1,130 @@
+"""Rewards per crane: the terms of the paper's Tables 1 and 2, each coefficient a named field.
+
+Each step, for crane i (its target is the pick-up point until it carries its module, then the
+set-down point; φ, r, h errors are target minus current):
+
+| term | value | when |
+|---|---|---|
+| DR1 | ``pick`` (+2000) | the hook attaches the module (within d_on) |
+| DR2 | ``place`` (+2000) | the hook releases it (within d_off of the set-down point) |
+| CR1 | ``-c_slew * (φ_err / 180°)²`` | while the lift is not done |
+| CR2 | ``-c_trolley * (r_err / 12 m)²`` | while the lift is not done |
+| CR3 | ``-c_hoist * (h_err / 20 m)²`` | while the lift is not done |
+| CR_d | ``+near`` (+0.5) per axis under 3°, 0.5 m, 1.5 m | while the lift is not done |
+| DR_c | ``collision`` (-50) minus the step budget (below) | external clearance under its rule |
+| CR_c | ``-c_clearance * (d_recommended - max(d_c, 0))`` | external clearance d_c under it |
+| CR_y | ``-c_time - c_energy * mean(action²)`` | while the lift is not done |
+| DR_T | ``crane_collision`` (-50) minus the step budget | internal clearance under its rule |
+| CR_T | ``-c_internal * (d_recommended_internal - max(d_T, 0))`` | internal d_T under it |
+
+**Colliding never pays.** Every per-step penalty is bounded by ``max_step_penalty(config)``; a
+collision also charges that bound for every step left to the time limit. So ending an episode by
+a collision is always worse than any way of carrying on to the limit, whatever the coefficients.
+"""
+
+from __future__ import annotations
+
+import chex
+import jax.numpy as jnp
+
+
+@chex.dataclass(frozen=True)
+class RewardConfig:
+    pick: float = 2000.0
+    """DR1: the hook attaches the module"""
+    place: float = 2000.0
+    """DR2: the module is set down"""
+    c_slew: float = 0.2
+    """CR1 coefficient on (slew error / 180°)²"""
+    c_trolley: float = 0.1
+    """CR2 coefficient on (trolley error / 12 m)²"""
+    c_hoist: float = 0.1
+    """CR3 coefficient on (hook depth error / 20 m)²"""
+    near: float = 0.5
+    """CR_d: bonus per axis whose error is under its threshold"""
+    near_slew: float = 0.05235987755982988
+    """CR_d slew threshold [rad] (3°)"""
+    near_trolley: float = 0.5
+    """CR_d trolley threshold [m]"""
+    near_hoist: float = 1.5
+    """CR_d hook threshold [m]"""
+    collision: float = -50.0
+    """DR_c: external clearance under its rule (before the step budget is charged)"""
+    c_clearance: float = 0.5
+    """CR_c coefficient [1/m] on how far the external clearance is under d_recommended"""
+    d_recommended: float = 2.0
+    """CR_c: external clearance the crane is asked to keep [m]"""
+    c_time: float = 0.05
+    """CR_y: cost of each control step while the lift is not done"""
+    c_energy: float = 0.05
+    """CR_y: cost of the mean squared action (drive effort)"""
+    crane_collision: float = -50.0
+    """DR_T: internal clearance under its rule (before the step budget is charged)"""
+    c_internal: float = 0.25
+    """CR_T coefficient [1/m] on how far the internal clearance is under its recommendation"""
+    d_recommended_internal: float = 4.0
+    """CR_T: internal clearance the cranes are asked to keep [m]"""
+
+
+TERMS = ("dr1", "dr2", "cr1", "cr2", "cr3", "cr_d", "dr_c", "cr_c", "cr_y", "dr_t", "cr_t")
+"""the reward terms, in the order ``info["reward_terms"]`` reports them"""
+
+
+def max_step_penalty(cfg: RewardConfig, max_radius_error: float, max_hook_error: float) -> float:
+    """The largest penalty any single step can give a crane (errors bounded by the crane ranges)."""
+    return (
+        cfg.c_slew
+        + cfg.c_trolley * (max_radius_error / 12.0) ** 2
+        + cfg.c_hoist * (max_hook_error / 20.0) ** 2
+        + cfg.c_clearance * cfg.d_recommended
+        + cfg.c_time
+        + cfg.c_energy
+        + cfg.c_internal * cfg.d_recommended_internal
+    )
+
+
+def reward_terms(
+    cfg: RewardConfig,
+    error: chex.Array,
+    action: chex.Array,
+    working: chex.Array,
+    attached: chex.Array,
+    released: chex.Array,
+    external: chex.Array,
+    external_hit: chex.Array,
+    internal: chex.Array,
+    internal_hit: chex.Array,
+    scored: chex.Array,
+    step_budget: chex.Array,
+) -> chex.Array:
+    """Every term for every crane, (n, len(TERMS)).
+
+    error (n, 3) target minus configuration (slew wrapped); working (n,) the lift is under way;
+    attached/released (n,) events of this step; external (n,) and internal (n,) clearances (each
+    crane's least internal clearance, a large number where there is no other crane); *_hit (n,)
+    rule breaches; scored (n,) cranes that receive rewards; step_budget () = max_step_penalty x
+    steps left to the time limit.
+    """
+    e_slew, e_trolley, e_hoist = error[:, 0], error[:, 1], error[:, 2]
+    on = working.astype(jnp.float32)
+    near = (
+        (jnp.abs(e_slew) < cfg.near_slew).astype(jnp.float32)
+        + (jnp.abs(e_trolley) < cfg.near_trolley)
+        + (jnp.abs(e_hoist) < cfg.near_hoist)
+    )
+    external = jnp.maximum(external, 0.0)  # CR_c and CR_T stop growing at contact:
+    internal = jnp.maximum(internal, 0.0)  # beyond it DR_c and DR_T take over
+    terms = [
+        cfg.pick * attached,
+        cfg.place * released,
+        -cfg.c_slew * (e_slew / jnp.pi) ** 2 * on,
+        -cfg.c_trolley * (e_trolley / 12.0) ** 2 * on,
+        -cfg.c_hoist * (e_hoist / 20.0) ** 2 * on,
+        cfg.near * near * on,
+        (cfg.collision - step_budget) * external_hit,
+        -cfg.c_clearance * jnp.maximum(cfg.d_recommended - external, 0.0),
+        -(cfg.c_time + cfg.c_energy * jnp.mean(action**2, -1)) * on,
+        (cfg.crane_collision - step_budget) * internal_hit,
+        -cfg.c_internal * jnp.maximum(cfg.d_recommended_internal - internal, 0.0),
+    ]
+    return jnp.stack(terms, -1) * scored[:, None]

@@ -1,0 +1,98 @@
+"""Environment data: the task pool, the parameters and the state, all pytrees of arrays."""
+
+from __future__ import annotations
+
+import chex
+import jax.numpy as jnp
+import numpy as np
+
+from liftpath.crane.params import CraneParams
+from liftpath.env.reward import RewardConfig
+from liftpath.sweep import SweepTables
+
+
+@chex.dataclass(frozen=True)
+class TaskPool:
+    """Tasks compiled with the scene: resets draw an index, never build or check a task."""
+
+    start_q: chex.Array  # (p, n, 3) start configuration [rad, m, m]
+    pick_hook: chex.Array  # (p, n, 3) hook point that attaches the module [m]
+    place_hook: chex.Array  # (p, n, 3) hook point that sets it down [m]
+    pick_q: chex.Array  # (p, n, 3) configuration with the hook at pick_hook
+    place_q: chex.Array  # (p, n, 3) configuration with the hook at place_hook
+    load_size: chex.Array  # (p, n, 3) module length, width, height [m]
+    corridors: chex.Array  # (p, n, 2, 3) approach corridors: hook x, y, module bottom z [m]
+    module_at_pick: chex.Array  # (p, n, 7) the module waiting on its truck, as a box
+    module_at_place: chex.Array  # (p, n, 7) the module set down, as a box
+    active: chex.Array  # (p, n) bool: the crane moves and has a lift
+    present: chex.Array  # (p, n) bool: the crane is on site (C1 has one crane only)
+    start_obs: chex.Array | None = None  # (p, n, OBS_SIZE) first observation, set by make_params
+
+
+@chex.dataclass(frozen=True)
+class EnvParams:
+    cranes: CraneParams
+    sweep: SweepTables
+    tasks: TaskPool
+    task_table: chex.Array  # (p, F) the pool packed one task a row (see pack_tasks)
+    rules: chex.Array  # (5,) min clearance, min separation, corridor radius, height, clearance
+    reward: RewardConfig
+    step_penalty: float  # the most any step can cost a crane (see env.reward)
+    dt: float = 0.5  # control step [s]
+    max_steps: int = 500  # time limit [control steps]
+    clearance_cap: float = 5.0  # clearances are exact below this [m]
+
+
+@chex.dataclass(frozen=True)
+class EnvState:
+    q: chex.Array  # (n, 3) slew [rad], trolley [m], hook depth [m]
+    v: chex.Array  # (n, 3) axis velocities [rad/s, m/s, m/s]
+    loaded: chex.Array  # (n,) bool: carrying its module
+    done: chex.Array  # (n,) bool: its module is set down
+    task: chex.Array  # () int32 index into the task pool
+    task_row: chex.Array  # (F,) that task, packed: read by every step without a gather
+    t: chex.Array  # () int32 control steps since reset
+    episode_return: chex.Array  # (n,) reward summed since reset
+
+
+def _row_layout(n: int) -> list[tuple[str, tuple[int, ...]]]:
+    from liftpath.env.observe import OBS_SIZE
+
+    return [
+        ("start_q", (n, 3)),
+        ("pick_hook", (n, 3)),
+        ("place_hook", (n, 3)),
+        ("pick_q", (n, 3)),
+        ("place_q", (n, 3)),
+        ("load_size", (n, 3)),
+        ("corridors", (n, 2, 3)),
+        ("module_at_pick", (n, 7)),
+        ("module_at_place", (n, 7)),
+        ("active", (n,)),
+        ("present", (n,)),
+        ("start_obs", (n, OBS_SIZE)),
+    ]
+
+
+def pack_tasks(pool: TaskPool) -> chex.Array:
+    """Every task of a pool as one row (p, F) of float32, so that a reset reads one slice."""
+    p, n = pool.start_q.shape[:2]
+    columns = []
+    for name, shape in _row_layout(n):
+        value = getattr(pool, name)
+        if value is None:
+            value = jnp.zeros((p, *shape))
+        columns.append(jnp.asarray(value, jnp.float32).reshape(p, -1))
+    return jnp.concatenate(columns, -1)
+
+
+def unpack_task(row: chex.Array, n: int) -> TaskPool:
+    """One packed row back to a task (a TaskPool without the leading axis)."""
+    fields, start = {}, 0
+    for name, shape in _row_layout(n):
+        size = int(np.prod(shape))
+        fields[name] = row[start : start + size].reshape(shape)
+        start += size
+    fields["active"] = fields["active"] > 0.5
+    fields["present"] = fields["present"] > 0.5
+    return TaskPool(**fields)
