@@ -8,7 +8,8 @@ and the rule verdicts. It is pure JAX, so it jits and vmaps.
 The set-down exemption: a loaded crane's load may come within ``corridor_clearance_m`` (default 0:
 touching, never penetrating) of its neighbours, instead of ``min_clearance_m``, only while its hook
 is within ``corridor_radius_m`` in plan of the pick or place point and the load's bottom is less
-than ``corridor_height_m`` above the module's bottom there. Nothing else is relaxed.
+than ``corridor_height_m`` above the module's bottom there. Inside that corridor the riggers turn
+the load to the module's pose there (instead of along the jib). Nothing else is relaxed.
 """
 
 from __future__ import annotations
@@ -23,7 +24,16 @@ import numpy as np
 
 from liftpath.crane.kinematics import hook_point_for, hook_position
 from liftpath.crane.params import CraneParams, crane_params
-from liftpath.crane.parts import HANGING_PARTS, LOAD, MAST, PART_NAMES, crane_boxes, part_mask
+from liftpath.crane.parts import (
+    HANGING_PARTS,
+    LOAD,
+    MAST,
+    PART_NAMES,
+    crane_boxes,
+    guided_load_yaw,
+    in_corridors,
+    part_mask,
+)
 from liftpath.geometry.kernels import box_distance
 from liftpath.site.model import Obstacle, Site
 
@@ -41,7 +51,7 @@ class SceneArrays:
     obstacles: chex.Array  # (m, 7) obstacle boxes
     cranes: CraneParams  # (n, ...) crane parameters
     load_size: chex.Array  # (n, 3) size of each crane's current module [m]
-    corridors: chex.Array  # (n, 2, 3) pick and place corridor: hook x, y [m], module bottom z [m]
+    corridors: chex.Array  # (n, 2, 4) pick and place corridors: hook x, y, module bottom z, yaw
     rules: chex.Array  # (5,) min clearance, min separation, corridor radius, height, clearance
 
 
@@ -61,19 +71,13 @@ def crane_pairs(n_cranes: int) -> tuple[tuple[int, int], ...]:
     return tuple(itertools.combinations(range(n_cranes), 2))
 
 
-def _in_corridor(scene: SceneArrays, boxes: chex.Array) -> chex.Array:
-    """(n,) true where a crane's load is inside one of its approach corridors."""
-    load = boxes[:, LOAD]
-    load_bottom = load[:, 2] - load[:, 5]
-    radius, height = scene.rules[2], scene.rules[3]
-    plan = jnp.linalg.norm(load[:, None, :2] - scene.corridors[..., :2], axis=-1)
-    low = load_bottom[:, None] - scene.corridors[..., 2] < height
-    return jnp.any((plan <= radius) & low, axis=-1)
-
-
 def clearance(scene: SceneArrays, q: chex.Array, loaded: chex.Array) -> Clearance:
     """The scene query for configurations q (n, 3) and loaded flags (n,)."""
-    boxes = crane_boxes(scene.cranes, q, scene.load_size)  # (n, P, 7)
+    r = scene.rules
+    inside = in_corridors(scene.cranes, q, scene.load_size, scene.corridors, r[2], r[3])
+    boxes = crane_boxes(
+        scene.cranes, q, scene.load_size, guided_load_yaw(q, inside, scene.corridors)
+    )
     present = part_mask(loaded)  # (n, P)
     n, n_parts = present.shape
 
@@ -89,7 +93,7 @@ def clearance(scene: SceneArrays, q: chex.Array, loaded: chex.Array) -> Clearanc
     n_env = d_obst.shape[-1] + 1
     obstacle = nearest % n_env
     part_dist = jnp.min(d_env.reshape(n, n_parts - 1, n_env), -1)  # (n, P-1)
-    relaxed = _in_corridor(scene, boxes) & loaded
+    relaxed = jnp.any(inside, -1) & loaded
     required = jnp.full((n, n_parts - 1), scene.rules[0])
     required = required.at[:, LOAD - 1].set(jnp.where(relaxed, scene.rules[4], scene.rules[0]))
     external_ok = jnp.all(part_dist >= required, -1)
@@ -136,7 +140,7 @@ class Scene:
         for module_id in site.current_lifts:
             lifts[site.crane_index(site.module(module_id).crane)] = module_id
         load_size = np.zeros((len(site.cranes), 3), np.float32)
-        corridors = np.full((len(site.cranes), 2, 3), FAR, np.float32)
+        corridors = np.full((len(site.cranes), 2, 4), FAR, np.float32)
         for k, module_id in enumerate(lifts):
             if module_id is None:
                 continue
@@ -145,7 +149,7 @@ class Scene:
             load_size[k] = module.size
             for c, pose in enumerate((module.pick, module.place)):
                 corridors[k, c, :2] = hook_point_for(crane, module, pose)[:2]
-                corridors[k, c, 2] = pose.position[2]
+                corridors[k, c, 2:] = pose.position[2], pose.yaw
         obstacles = np.array([obstacle_box(o) for o in site.obstacles], np.float32).reshape(-1, 7)
         r = site.rules
         rules = [

@@ -24,7 +24,15 @@ import jax.numpy as jnp
 import numpy as np
 
 from liftpath.crane.params import CraneParams
-from liftpath.crane.parts import HANGING_PARTS, LOAD, MAST, crane_boxes, part_mask
+from liftpath.crane.parts import (
+    HANGING_PARTS,
+    LOAD,
+    MAST,
+    crane_boxes,
+    guided_load_yaw,
+    in_corridors,
+    part_mask,
+)
 from liftpath.geometry.kernels import distance_components
 from liftpath.site.model import Crane, Obstacle
 
@@ -200,18 +208,9 @@ class CappedClearance:
     internal_ok: chex.Array  # (n_pairs,) bool
 
 
-def part_components(boxes: chex.Array, phi: chex.Array) -> chex.Array:
-    """Crane part boxes (n, 7, 7) as kernel components (n, 7, 8); all but the mast turn with φ."""
-    c, s = jnp.cos(phi)[:, None], jnp.sin(phi)[:, None]
-    is_mast = (jnp.arange(boxes.shape[1]) == MAST)[None]
-    return jnp.concatenate(
-        [
-            boxes[..., :6],
-            jnp.where(is_mast, 1.0, c)[..., None],
-            jnp.where(is_mast, 0.0, s)[..., None],
-        ],
-        -1,
-    )
+def part_components(boxes: chex.Array) -> chex.Array:
+    """Crane part boxes (n, 7, 7) as kernel components (n, 7, 8)."""
+    return _box_components(boxes)
 
 
 def _unstack(x: chex.Array) -> tuple[chex.Array, ...]:
@@ -241,7 +240,9 @@ def capped_clearance(
     modules standing on their trucks or set down, obstacles for every crane where ``resting_here``.
     """
     n = q.shape[0]
-    parts = part_components(crane_boxes(cranes, q, load_size), q[:, 0])  # (n, 7, 8)
+    inside = in_corridors(cranes, q, load_size, corridors, rules[2], rules[3])  # (n, 2)
+    boxes = crane_boxes(cranes, q, load_size, guided_load_yaw(q, inside, corridors))
+    parts = part_components(boxes)  # (n, 7, 8)
     exists = part_mask(loaded) & present[:, None]
     sector, band = cell(tables, q)
     rows = jnp.arange(n)
@@ -292,7 +293,7 @@ def capped_clearance(
     least, part = min_and_index(part_dist)
 
     # RULES: the load alone may be exempt, inside its approach corridor
-    exempt = _in_corridor(rules, parts, corridors) & loaded
+    exempt = jnp.any(inside, -1) & loaded
     required = jnp.where((jnp.arange(7) == LOAD)[None] & exempt[:, None], rules[4], rules[0])
     internal, internal_parts = _internal(parts, exists)
     return CappedClearance(
@@ -333,14 +334,6 @@ def _take(x: chex.Array, index: chex.Array) -> chex.Array:
 
 def _box_components(boxes: chex.Array) -> chex.Array:
     return jnp.concatenate([boxes[..., :6], jnp.cos(boxes[..., 6:]), jnp.sin(boxes[..., 6:])], -1)
-
-
-def _in_corridor(rules: chex.Array, parts: chex.Array, corridors: chex.Array) -> chex.Array:
-    """(n,) true where a crane's load is inside one of its approach corridors."""
-    load = parts[:, LOAD]
-    plan = jnp.linalg.norm(load[:, None, :2] - corridors[..., :2], axis=-1)
-    low = (load[:, 2] - load[:, 5])[:, None] - corridors[..., 2] < rules[3]
-    return jnp.any((plan <= rules[2]) & low, -1)
 
 
 def _internal(parts: chex.Array, exists: chex.Array) -> tuple[chex.Array, chex.Array]:

@@ -3,8 +3,9 @@
 Parts, in this order along the second axis of ``crane_boxes``:
 mast, jib, counter-jib (with its counterweight), trolley, hoist rope, hook block, load.
 The load hangs ``rigging_height`` below the hook point with its long axis along the jib and its
-bottom horizontal (the lift's standing assumptions); where a crane carries nothing the load box is
-still returned and ``part_mask`` switches it off.
+bottom horizontal (the lift's standing assumptions), except inside the approach corridor over its
+pick or place point, where the riggers guide it to the module's pose there (``guided_load_yaw``).
+Where a crane carries nothing the load box is still returned and ``part_mask`` switches it off.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from __future__ import annotations
 import chex
 import jax.numpy as jnp
 
+from liftpath.crane.kinematics import hook_position
 from liftpath.crane.params import CraneParams
 
 PART_NAMES = ("mast", "jib", "counter_jib", "trolley", "rope", "hook", "load")
@@ -34,8 +36,39 @@ def _box(
     return jnp.stack(jnp.broadcast_arrays(cx, cy, cz, hx, hy, hz, yaw), -1)
 
 
-def crane_boxes(p: CraneParams, q: chex.Array, load_size: chex.Array) -> chex.Array:
-    """Boxes (n, 7 parts, 7) of every crane's parts at q (n, 3); load_size (n, 3) = L, W, H."""
+def in_corridors(
+    p: CraneParams,
+    q: chex.Array,
+    load_size: chex.Array,
+    corridors: chex.Array,
+    radius: chex.Array,
+    height: chex.Array,
+) -> chex.Array:
+    """(n, 2) true where a crane's load is inside its pick (0) or place (1) approach corridor.
+
+    corridors (n, 2, 4): hook x, y [m], module bottom z [m] and module yaw [rad] at each pose.
+    Inside: the hook within ``radius`` of the corridor's axis in plan and the load's bottom less
+    than ``height`` above the module's bottom there.
+    """
+    hook = hook_position(p, q)
+    bottom = hook[:, 2] - p.geom("rigging_height") - load_size[:, 2]
+    plan = jnp.linalg.norm(hook[:, None, :2] - corridors[..., :2], axis=-1)
+    return (plan <= radius) & (bottom[:, None] - corridors[..., 2] < height)
+
+
+def guided_load_yaw(q: chex.Array, inside: chex.Array, corridors: chex.Array) -> chex.Array:
+    """The load's yaw (n,): the module's pose inside a corridor, along the jib elsewhere."""
+    yaw = jnp.where(inside[:, 0], corridors[:, 0, 3], q[:, 0])
+    return jnp.where(inside[:, 1], corridors[:, 1, 3], yaw)
+
+
+def crane_boxes(
+    p: CraneParams, q: chex.Array, load_size: chex.Array, load_yaw: chex.Array | None = None
+) -> chex.Array:
+    """Boxes (n, 7 parts, 7) of every crane's parts at q (n, 3); load_size (n, 3) = L, W, H.
+
+    ``load_yaw`` (n,) defaults to the slew: the load along the jib.
+    """
     phi, r, h = q[..., 0], q[..., 1], q[..., 2]
     bx, by, zj = p.base[..., 0], p.base[..., 1], p.jib_z
     c, s = jnp.cos(phi), jnp.sin(phi)
@@ -88,7 +121,15 @@ def crane_boxes(p: CraneParams, q: chex.Array, load_size: chex.Array) -> chex.Ar
             phi,
         ),
         _box(xr, yr, z_hook + 0.5 * hook_h, HOOK_HALF_WIDTH, HOOK_HALF_WIDTH, 0.5 * hook_h, phi),
-        _box(xr, yr, z_hook - rigging - 0.5 * height, 0.5 * length, 0.5 * width, 0.5 * height, phi),
+        _box(
+            xr,
+            yr,
+            z_hook - rigging - 0.5 * height,
+            0.5 * length,
+            0.5 * width,
+            0.5 * height,
+            phi if load_yaw is None else load_yaw,
+        ),
     ]
     return jnp.stack(boxes, -2)
 

@@ -6,6 +6,14 @@ from liftpath.env.reward import TERMS, RewardConfig
 from liftpath.env.tasks import STAGES, case_study_tasks, concat_pools, random_lift_tasks
 from liftpath.env.types import EnvParams, EnvState, TaskPool
 
+
+def parallel_env(stage: str = "c3", **kwargs: object) -> object:
+    """The two-crane PettingZoo ParallelEnv (see ``liftpath.env.pettingzoo``)."""
+    from liftpath.env.pettingzoo import parallel_env as make_parallel
+
+    return make_parallel(stage=stage, **kwargs)
+
+
 __all__ = [
     "OBS_SIZE",
     "STAGES",
@@ -19,6 +27,7 @@ __all__ = [
     "concat_pools",
     "make",
     "make_params",
+    "parallel_env",
     "random_lift_tasks",
     "safe_tasks",
 ]

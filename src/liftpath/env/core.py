@@ -7,6 +7,11 @@ trolley, hoist), ``obs`` (n_cranes, OBS_SIZE), ``reward`` (n_cranes,). ``termina
 every moving crane has set its module down or a clearance rule is breached; ``truncated`` at the
 time limit. A finished episode resets itself inside ``step`` (the observation returned is then the
 new episode's; ``info`` keeps the finished one's figures).
+
+The lift: a crane's hook attaches its module when it is within d_on of the pick point and not
+below it (the slings taut), and releases it within d_off of the set-down point; the drives stop
+for both, as an operator's do. The load then hangs along the jib, bottom horizontal; a released
+module stands at its installed pose and becomes an obstacle for everyone.
 """
 
 from __future__ import annotations
@@ -140,10 +145,14 @@ def _step(params: EnvParams, state: EnvState, action: chex.Array) -> tuple:
     q, v = step_motion(params.cranes, state.q, state.v, action, params.dt)
     hook = hook_position(params.cranes, q)
     working = t.active & ~state.done
-    attached = working & ~state.loaded & within(hook, t.pick_hook, params.cranes.attach_distance)
+    # The slings must be taut to lift: the hook attaches at or above the pick point, never below.
+    taut = hook[:, 2] >= t.pick_hook[:, 2] - 1e-3
+    near_pick = within(hook, t.pick_hook, params.cranes.attach_distance) & taut
+    attached = working & ~state.loaded & near_pick
     released = working & state.loaded & within(hook, t.place_hook, params.cranes.release_distance)
     loaded = (state.loaded | attached) & ~released
     done = state.done | released
+    v = jnp.where((attached | released)[:, None], 0.0, v)  # hooking on and off happen at rest
     moved = state.replace(q=q, v=v, loaded=loaded, done=done, t=state.t + 1)
 
     clr = _clearance(params, moved)

@@ -1,7 +1,7 @@
 """Observations: one vector of ``OBS_SIZE`` numbers per crane, the same layout in every stage.
 
 The other crane's block is zero in stage C1 (its "present" flag is 0), so that a network trained
-in C1 takes C2 and C3 observations unchanged. Every entry is normalised to about [-1, 1].
+in C1 takes C2 and C3 observations unchanged. Every entry is scaled as below and clipped to [-1, 1].
 
 | index | entry | unit before scaling | scale |
 |---|---|---|---|
@@ -102,7 +102,7 @@ def observe(
         -1,
     )
     if n == 1:
-        return jnp.concatenate([own, jnp.zeros((1, OBS_SIZE - own.shape[1]))], -1)
+        return jnp.clip(jnp.concatenate([own, jnp.zeros((1, OBS_SIZE - own.shape[1]))], -1), -1, 1)
     other = jnp.array([1, 0])
     offset = cranes.base[other] - cranes.base
     present_other = present[other].astype(jnp.float32)
@@ -121,4 +121,4 @@ def observe(
         ],
         -1,
     )
-    return jnp.concatenate([own, theirs * present_other[:, None]], -1)
+    return jnp.clip(jnp.concatenate([own, theirs * present_other[:, None]], -1), -1.0, 1.0)

@@ -50,7 +50,10 @@ def _lift(site: Site, k: int, module: Module) -> dict[str, np.ndarray]:
         "place_q": inverse_kinematics(crane, place),
         "load_size": np.array(module.size),
         "corridors": np.array(
-            [[*pick[:2], module.pick.position[2]], [*place[:2], module.place.position[2]]]
+            [
+                [*pick[:2], module.pick.position[2], module.pick.yaw],
+                [*place[:2], module.place.position[2], module.place.yaw],
+            ]
         ),
         "module_at_pick": _module_box(module, 0),
         "module_at_place": _module_box(module, 1),
@@ -66,7 +69,7 @@ def _no_lift(site: Site, k: int) -> dict[str, np.ndarray]:
         "pick_q": start,
         "place_q": start,
         "load_size": np.zeros(3),
-        "corridors": np.full((2, 3), 1.0e5),
+        "corridors": np.full((2, 4), 1.0e5),
         "module_at_pick": FAR_BOX,
         "module_at_place": FAR_BOX,
     }

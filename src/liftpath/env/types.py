@@ -21,7 +21,7 @@ class TaskPool:
     pick_q: chex.Array  # (p, n, 3) configuration with the hook at pick_hook
     place_q: chex.Array  # (p, n, 3) configuration with the hook at place_hook
     load_size: chex.Array  # (p, n, 3) module length, width, height [m]
-    corridors: chex.Array  # (p, n, 2, 3) approach corridors: hook x, y, module bottom z [m]
+    corridors: chex.Array  # (p, n, 2, 4) approach corridors: hook x, y, module bottom z, yaw
     module_at_pick: chex.Array  # (p, n, 7) the module waiting on its truck, as a box
     module_at_place: chex.Array  # (p, n, 7) the module set down, as a box
     active: chex.Array  # (p, n) bool: the crane moves and has a lift
@@ -65,7 +65,7 @@ def _row_layout(n: int) -> list[tuple[str, tuple[int, ...]]]:
         ("pick_q", (n, 3)),
         ("place_q", (n, 3)),
         ("load_size", (n, 3)),
-        ("corridors", (n, 2, 3)),
+        ("corridors", (n, 2, 4)),
         ("module_at_pick", (n, 7)),
         ("module_at_place", (n, 7)),
         ("active", (n,)),
