@@ -34,7 +34,7 @@ from liftpath.crane.parts import (
     in_corridors,
     part_mask,
 )
-from liftpath.geometry.kernels import box_distance
+from liftpath.geometry.kernels import ROUNDING, box_distance
 from liftpath.site.model import Obstacle, Site
 
 FAR = 1.0e6
@@ -96,7 +96,7 @@ def clearance(scene: SceneArrays, q: chex.Array, loaded: chex.Array) -> Clearanc
     relaxed = jnp.any(inside, -1) & loaded
     required = jnp.full((n, n_parts - 1), scene.rules[0])
     required = required.at[:, LOAD - 1].set(jnp.where(relaxed, scene.rules[4], scene.rules[0]))
-    external_ok = jnp.all(part_dist >= required, -1)
+    external_ok = jnp.all(part_dist >= required - ROUNDING, -1)
 
     # INTERNAL: every part of one crane against every part of the other
     pairs = crane_pairs(n)
@@ -118,7 +118,7 @@ def clearance(scene: SceneArrays, q: chex.Array, loaded: chex.Array) -> Clearanc
         external_ok=external_ok,
         internal=internal,
         internal_parts=internal_parts,
-        internal_ok=internal >= scene.rules[1],
+        internal_ok=internal >= scene.rules[1] - ROUNDING,
     )
 
 

@@ -33,7 +33,7 @@ from liftpath.crane.parts import (
     in_corridors,
     part_mask,
 )
-from liftpath.geometry.kernels import distance_components
+from liftpath.geometry.kernels import ROUNDING, distance_components
 from liftpath.site.model import Crane, Obstacle
 
 FAR = 1.0e6
@@ -300,12 +300,12 @@ def capped_clearance(
         external=jnp.minimum(least, cap),
         external_id=_take(part_id, part),
         external_part=part,
-        external_ok=jnp.all(part_dist >= required, -1),
+        external_ok=jnp.all(part_dist >= required - ROUNDING, -1),
         nearest_part=_take(parts, part),
         nearest_obstacle=_take(part_box, part),
         internal=jnp.minimum(internal, cap),
         internal_parts=internal_parts,
-        internal_ok=internal >= rules[1],
+        internal_ok=internal >= rules[1] - ROUNDING,
     )
 
 

@@ -135,7 +135,7 @@ def _observe(params: EnvParams, state: EnvState, clr: object) -> tuple[chex.Arra
         internal,
         params.clearance_cap,
     )
-    return obs, error
+    return jnp.where(t.present[:, None], obs, 0.0), error  # absent cranes see nothing
 
 
 def _step(params: EnvParams, state: EnvState, action: chex.Array) -> tuple:

@@ -25,6 +25,10 @@ import jax.numpy as jnp
 
 Array = jnp.ndarray
 
+ROUNDING = 1.0e-4
+"""[m] float32 rounding of a distance at contact: rule checks allow it (a module resting on
+its truck deck measures -2.4e-7 m), so touching is never mistaken for penetrating"""
+
 
 def _corner_gap2(px: Array, py: Array, hx: Array, hy: Array) -> Array:
     """Squared plan distance from a point (in a rectangle's frame) to that rectangle."""
