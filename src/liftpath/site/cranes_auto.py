@@ -18,7 +18,8 @@ rectangle in plan (u along its long side, length L; v across, width W):
   hook, 3 m below its chord) is the crane separation (2 m) plus 1 m above TC1's top (its chord
   plus the 2 m jib truss): TC2 stands 8 m above TC1, as in the case study.
 - Drives and load charts are the case study's (0.8 rpm, 60 m/min trolley and hoist, 0.02 rad/s²,
-  0.3 m/s²), the charts' radii scaled to each jib.
+  0.3 m/s²), the charts' radii scaled to each jib and, where the heaviest module outweighs the
+  chart's tip load, every load scaled up so the tip carries it with 10 % to spare.
 """
 
 from __future__ import annotations
@@ -62,9 +63,12 @@ def make_crane(
     jib_length: float,
     chart: tuple[tuple[float, float], ...],
     toward: tuple[float, float],
+    heaviest_kg: float = 0.0,
 ) -> Crane:
-    """A crane with the case study's drives, its load chart's radii scaled to ``jib_length``."""
+    """A crane with the case study's drives, its load chart's radii scaled to ``jib_length``
+    and its loads scaled up, if need be, so the tip carries ``heaviest_kg`` with 10 % to spare."""
     scale = jib_length / chart[-1][0]
+    boost = max(1.0, 1.1 * heaviest_kg / (chart[-1][1] * 1000.0))
     r_max = jib_length - 1.0
     return Crane(
         id=cid,
@@ -76,7 +80,7 @@ def make_crane(
         hook_range=(HOOK_MIN_M, jib_height - 1.0),
         max_speed=(0.8 * 2 * math.pi / 60, 1.0, 1.0),
         max_accel=(0.02, 0.3, 0.3),
-        load_chart=tuple((round(r * scale, 3), t * 1000.0) for r, t in chart),
+        load_chart=tuple((round(r * scale, 3), round(t * boost, 3) * 1000.0) for r, t in chart),
         start=(
             math.atan2(toward[1] - base[1], toward[0] - base[0]),
             min(max(10.0, 2.5), r_max),
@@ -98,6 +102,7 @@ def place_cranes(
     footprint: np.ndarray,
     top_z: float,
     load_height: float = 3.0,
+    heaviest_kg: float = 0.0,
     rules: Rules | None = None,
 ) -> Placement:
     """Place two cranes for a building whose plan points are ``footprint`` (n, 2).
@@ -162,8 +167,8 @@ def place_cranes(
         raise LiftpathError("cannot place two cranes for this building")
     mid = (float(center[0]), float(center[1]))
     cranes = [
-        make_crane("TC1", _xy(b1), z1, jib1, CHART_TC1, mid),
-        make_crane("TC2", _xy(b2), z2, jib2, CHART_TC2, mid),
+        make_crane("TC1", _xy(b1), z1, jib1, CHART_TC1, mid, heaviest_kg),
+        make_crane("TC2", _xy(b2), z2, jib2, CHART_TC2, mid, heaviest_kg),
     ]
     bays = {"TC1": (*_xy(bay1), TRUCK_DECK_M), "TC2": (*_xy(bay2), TRUCK_DECK_M)}
     description = "; ".join(

@@ -511,6 +511,7 @@ def site_from_ifc(
     boxes = [_obstacle(e, used) for e in standing]
     obstacles = merge_obstacles(boxes, options.merge_tolerance)
     lifts = [(e, *module_pose(e)) for e in lift_elements]
+    masses = [_module_mass(e, size, options.module_density) for e, size, _ in lifts]
     building = [e for e in standing + lift_elements if e.in_building] or standing + lift_elements
     if not building:
         raise LiftpathError(f"{model.path}: no elements stand in the chosen construction state")
@@ -519,15 +520,14 @@ def site_from_ifc(
             footprint=_footprint_points(building),
             top_z=max(o.center[2] + o.size[2] / 2 for o in obstacles) if obstacles else 0.0,
             load_height=max((size[2] for _, size, _ in lifts), default=3.0),
+            heaviest_kg=max(masses, default=0.0),
         )
         cranes, bays, placed = placement.cranes, placement.truck_bays, placement.description
     else:
         cranes, bays = cranes_auto.load_cranes_file(cranes_file, _footprint_points(building))
         placed = None
     modules = []
-    for e, size, place in lifts:
-        mass = e.props.get("MassT")
-        mass_kg = float(mass) * 1000.0 if mass else options.module_density * math.prod(size)
+    for (e, size, place), mass_kg in zip(lifts, masses, strict=True):
         crane = _assign_crane(model.path, e, cranes, bays, size, place, mass_kg)
         modules.append(
             Module(
@@ -540,7 +540,8 @@ def site_from_ifc(
                 storey=e.storey if e.storey is not None else 0,
             )
         )
-    trucks = cranes_auto.truck_obstacles(bays) if modules else []
+    ids = {o.id for o in obstacles}
+    trucks = [t for t in cranes_auto.truck_obstacles(bays) if t.id not in ids] if modules else []
     site = Site(
         name=f"{model.project or model.path.stem} (from {model.path.name})",
         cranes=tuple(cranes),
@@ -552,6 +553,12 @@ def site_from_ifc(
     except SiteError as e:
         raise SiteError(f"{model.path}: the imported site is not consistent: {e}") from None
     return ImportResult(site, model, len(boxes), left_out, placed)
+
+
+def _module_mass(e: ElementBox, size: Vec3, density: float) -> float:
+    """[kg] from ``Liftpath.MassT`` [t] if the model states it, else box volume x density."""
+    mass = e.props.get("MassT")
+    return float(mass) * 1000.0 if mass else density * math.prod(size)
 
 
 def _footprint_points(elements: list[ElementBox]) -> np.ndarray:
@@ -575,14 +582,14 @@ def _assign_crane(
     place: Pose,
     mass_kg: float,
 ) -> Crane:
-    """The crane named by ``Liftpath.Crane``, else the nearest crane that can make the lift."""
+    """The crane named by ``Liftpath.Crane`` if it can make the lift, else the nearest that can."""
     from liftpath.crane.kinematics import hook_point_for, inverse_kinematics
     from liftpath.errors import UnreachableError
 
     named = e.props.get("Crane")
-    candidates = [c for c in cranes if c.id == named] or cranes
+    order = sorted(cranes, key=lambda c: (c.id != named, math.dist(c.base, place.position[:2])))
     best, why = None, []
-    for crane in sorted(candidates, key=lambda c: math.dist(c.base, place.position[:2])):
+    for crane in order:
         probe = Module("probe", size, mass_kg, Pose(bays[crane.id]), place, crane.id, 0)
         try:
             for pose in (probe.pick, probe.place):
@@ -599,8 +606,8 @@ def _assign_crane(
         break
     if best is None:
         raise LiftpathError(
-            f"{path}: module {e.global_id} ({mass_kg / 1000:.1f} t): no crane can lift it: "
-            + "; ".join(why)
+            f"{path}: module {e.props.get('Id') or e.global_id} ({mass_kg / 1000:.1f} t): no crane "
+            "can lift it: " + "; ".join(why)
         )
     return best
 
