@@ -18,6 +18,7 @@ from rich.console import Console
 from rich.table import Table
 
 from liftpath.errors import LiftpathError
+from liftpath.site.ifc_cli import site_from_ifc_command
 
 app = typer.Typer(
     help="Plan the lifting paths of tower cranes that share a modular construction site.",
@@ -27,6 +28,7 @@ app = typer.Typer(
 )
 site_app = typer.Typer(help="Site files: write, check and describe them.", no_args_is_help=True)
 app.add_typer(site_app, name="site")
+site_app.command("from-ifc")(site_from_ifc_command)
 console = Console(width=max(Console().width, 120))
 
 SiteArg = Annotated[
@@ -74,9 +76,10 @@ def site_validate(file: Annotated[Path, typer.Argument(help="site file to check"
 @site_app.command("casestudy")
 def site_casestudy(
     output: Annotated[
-        Path, typer.Option("-o", "--output", help="site file to write (.yaml/.json)")
-    ],
+        Path | None, typer.Option("-o", "--output", help="site file to write (.yaml/.json)")
+    ] = None,
     storey: Annotated[int, typer.Option(help="storey in progress (1-42)")] = 7,
+    ifc: Annotated[Path | None, typer.Option("--ifc", help="IFC4 model to write")] = None,
 ) -> None:
     """Write the embedded case-study site (storey 7 in progress by default)."""
     from liftpath.site import save_site
@@ -84,8 +87,17 @@ def site_casestudy(
 
     if not 1 <= storey <= STOREYS:
         raise LiftpathError(f"--storey: must be 1-{STOREYS}, got {storey}")
-    save_site(case_study(storey), output)
-    console.print(f"wrote {output}", highlight=False)
+    if output is None and ifc is None:
+        raise LiftpathError("give -o SITE, --ifc MODEL.ifc or both")
+    site = case_study(storey)
+    if output is not None:
+        save_site(site, output)
+        console.print(f"wrote {output}", highlight=False)
+    if ifc is not None:
+        from liftpath.site.ifc_export import write_site_ifc
+
+        write_site_ifc(site, ifc)
+        console.print(f"wrote {ifc}", highlight=False)
 
 
 def parse_configuration(text: str, crane_ids: tuple[str, ...]) -> tuple[str, np.ndarray]:

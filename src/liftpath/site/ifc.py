@@ -21,6 +21,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -216,9 +217,8 @@ def run_worker(argv: list[str], result_file: Path, path: Path, timeout_s: float)
     if "error" in data:
         message = data["error"]
         if data.get("parser_errors"):
-            first = next((x for x in proc.stderr.splitlines() if x.startswith("[error]")), "")
-            detail = first.split("] ", 2)[-1].strip()
-            message += f" (first: {detail[:200]})" if detail else ""
+            first = re.search(r"\[error\] \[[^\]]*\] ([^\n]*)", proc.stdout + proc.stderr)
+            message += f" (first: {first.group(1).strip()[:200]})" if first else ""
         raise LiftpathError(f"{path}: {message}")
     return data
 
