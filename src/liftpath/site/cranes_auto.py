@@ -5,10 +5,12 @@ rectangle in plan (u along its long side, length L; v across, width W):
 
 - TC1 stands at (-L/4, -(W/2 + s)) and TC2 at (+L/4, +(W/2 + s)): opposite long sides, at the
   quarter points, mast axes ``s`` (4 m, more if the building is too small for two cranes) off the
-  footprint. Each crane's truck bay (module pick point) is 7 m behind its mast, away from the
-  building.
-- TC1's jib reaches the half u <= 0 and its truck bay, but never so far that it passes within the
-  crane separation (2 m) plus 0.5 m of TC2's mast. TC2's jib reaches its own half, everything TC1
+  footprint. Each crane's truck bay (module pick point) is behind its mast, away from the
+  building: 7 m, or more where the longest module would otherwise hang within the clearance
+  (0.6 m) plus 1 m of the mast.
+- TC1's jib reaches the half u <= 0 and its truck bay, but never so far that it, or the largest
+  module hanging at its end stop, passes within the crane separation (2 m) plus 0.5 m of TC2's
+  mast. TC2's jib reaches its own half, everything TC1
   does not, and its truck bay. Jibs are whole metres, at least 15 m; the trolley runs 2.5 m out
   to 1 m short of the jib's end; counter-jibs are 0.3 of the jib. Together they reach every point
   of the footprint (checked on a 1 m grid).
@@ -17,6 +19,7 @@ rectangle in plan (u along its long side, length L; v across, width W):
   top, so a module on the raised hook clears the building. TC2's lowest slewing part (its raised
   hook, 3 m below its chord) is the crane separation (2 m) plus 1 m above TC1's top (its chord
   plus the 2 m jib truss): TC2 stands 8 m above TC1, as in the case study.
+- Each crane starts slewed toward the building's centre, trolley at 10 m, hook raised (3 m).
 - Drives and load charts are the case study's (0.8 rpm, 60 m/min trolley and hoist, 0.02 rad/s²,
   0.3 m/s²), the charts' radii scaled to each jib and, where the heaviest module outweighs the
   chart's tip load, every load scaled up so the tip carries it with 10 % to spare.
@@ -84,7 +87,7 @@ def make_crane(
         start=(
             math.atan2(toward[1] - base[1], toward[0] - base[0]),
             min(max(10.0, 2.5), r_max),
-            5.0,
+            HOOK_MIN_M,
         ),
     )
 
@@ -102,6 +105,8 @@ def place_cranes(
     footprint: np.ndarray,
     top_z: float,
     load_height: float = 3.0,
+    load_length: float = 8.0,
+    load_width: float = 3.6,
     heaviest_kg: float = 0.0,
     rules: Rules | None = None,
 ) -> Placement:
@@ -142,25 +147,31 @@ def place_cranes(
     )
     drop = max(geometry.trolley_height, geometry.counterweight_drop, HOOK_MIN_M)
     z2 = z1 + geometry.jib_depth + drop + rules.min_crane_separation_m + MARGIN_M
+    offset = max(
+        TRUCK_OFFSET_M, load_length / 2 + geometry.mast_width / 2 + rules.min_clearance_m + 1.0
+    )
+    # how far a load on TC1's trolley at its end stop reaches beyond TC1's jib
+    overhang = max(0.0, math.hypot(load_length / 2 - 1.0, load_width / 2))
     for setback in np.arange(SETBACK_M, SETBACK_M + 40.0, 1.0):
         b1, b2 = world(-length / 4, -(width / 2 + setback)), world(length / 4, width / 2 + setback)
-        bay1 = world(-length / 4, -(width / 2 + setback + TRUCK_OFFSET_M))
-        bay2 = world(length / 4, width / 2 + setback + TRUCK_OFFSET_M)
+        bay1 = world(-length / 4, -(width / 2 + setback + offset))
+        bay2 = world(length / 4, width / 2 + setback + offset)
         r1 = np.linalg.norm(grid - b1, axis=1)
         r2 = np.linalg.norm(grid - b2, axis=1)
-        need1 = max(float(r1[grid_local[:, 0] <= 1e-9].max()), TRUCK_OFFSET_M) + 1.0
+        need1 = max(float(r1[grid_local[:, 0] <= 1e-9].max()), offset) + 1.0
         cap1 = (
             float(np.linalg.norm(b2 - b1))
             - geometry.mast_width / math.sqrt(2)
             - rules.min_crane_separation_m
             - 0.5
+            - overhang
         )
         jib1 = float(min(math.ceil(need1), math.floor(cap1)))
         if jib1 < JIB_MIN_M:
             continue
         uncovered = r1 > jib1 - 1.0
         own = grid_local[:, 0] >= -1e-9
-        need2 = max(float(r2[uncovered | own].max()), TRUCK_OFFSET_M) + 1.0
+        need2 = max(float(r2[uncovered | own].max()), offset) + 1.0
         jib2 = float(max(math.ceil(need2), JIB_MIN_M))
         break
     else:  # pragma: no cover - the setback grows until the cranes fit

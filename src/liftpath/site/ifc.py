@@ -329,6 +329,7 @@ class _Group:
 
 
 def _mergeable(g: _Group, h: _Group, tol: float) -> bool:
+    tol += 1e-9  # lengths read from a model carry rounding noise
     iv = np.concatenate([g.iv, h.iv])
     lo_spread = iv[:, :, 0].max(0) - iv[:, :, 0].min(0)
     hi_spread = iv[:, :, 1].max(0) - iv[:, :, 1].min(0)
@@ -520,6 +521,8 @@ def site_from_ifc(
             footprint=_footprint_points(building),
             top_z=max(o.center[2] + o.size[2] / 2 for o in obstacles) if obstacles else 0.0,
             load_height=max((size[2] for _, size, _ in lifts), default=3.0),
+            load_length=max((size[0] for _, size, _ in lifts), default=8.0),
+            load_width=max((size[1] for _, size, _ in lifts), default=3.6),
             heaviest_kg=max(masses, default=0.0),
         )
         cranes, bays, placed = placement.cranes, placement.truck_bays, placement.description
