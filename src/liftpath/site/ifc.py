@@ -188,10 +188,9 @@ def run_worker(argv: list[str], result_file: Path, path: Path, timeout_s: float)
     A crash (signal), a hang (``timeout_s``), an error exit or a missing result becomes one
     ``LiftpathError`` line that names ``path``.
     """
-    env = {**os.environ, "PYTHONFAULTHANDLER": "", "JAX_PLATFORMS": "cpu"}
     try:
         proc = subprocess.run(
-            argv, capture_output=True, text=True, errors="replace", timeout=timeout_s, env=env
+            argv, capture_output=True, text=True, errors="replace", timeout=timeout_s
         )
     except subprocess.TimeoutExpired:
         raise LiftpathError(
