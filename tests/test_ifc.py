@@ -17,10 +17,11 @@ from typer.testing import CliRunner
 
 from liftpath.cli import app
 from liftpath.crane.kinematics import hook_point_for, inverse_kinematics
-from liftpath.errors import LiftpathError
+from liftpath.errors import LiftpathError, SiteError
 from liftpath.scene import Scene
-from liftpath.site import load_site, validate_site
+from liftpath.site import load_site, save_site, validate_site
 from liftpath.site.casestudy import TRUCK_BAYS, TRUCK_DECK, case_study
+from liftpath.site.cranes_auto import load_cranes_file
 from liftpath.site.ifc import (
     ImportOptions,
     merge_obstacles,
@@ -132,9 +133,12 @@ def test_a_millimetre_model_imports_in_metres(imported):
 
 
 @pytest.mark.parametrize("name", MODELS)
-def test_automatic_cranes_stand_outside_the_building_and_together_reach_all_of_it(imported, name):
+def test_automatic_cranes_stand_outside_the_building_and_together_reach_all_of_it(
+    imported, name, tmp_path
+):
     site = imported[name].site
     assert validate_site(site) is site
+    assert len(load_site(save_site(site, tmp_path / "site.json")).obstacles) == len(site.obstacles)
     lower, upper = sorted(site.cranes, key=lambda c: c.jib_height)
     assert upper.bottom_of_slewing_part_z - lower.top_z >= site.rules.min_crane_separation_m
     building = [o for o in site.obstacles if o.ifc_class]
@@ -399,3 +403,58 @@ def test_a_model_kilometres_across_is_refused_not_scaled(tmp_path):
         read_ifc(path)
     write_site_ifc(_tiny_site(10.0), tmp_path / "fine.ifc")
     assert len(read_ifc(tmp_path / "fine.ifc").elements) == 1
+
+
+def test_a_module_modelled_as_an_assembly_of_parts_is_one_box_to_lift(tmp_path):
+    import ifcopenshell.api.aggregate
+    import ifcopenshell.api.root
+    import ifcopenshell.api.spatial
+
+    from liftpath.site.ifc_export import add_box
+
+    model = site_to_ifc(_tiny_site(10.0))
+    storey = model.by_type("IfcBuildingStorey")[0]
+    body = next(
+        c
+        for c in model.by_type("IfcGeometricRepresentationSubContext")
+        if c.ContextIdentifier == "Body"
+    )
+    api = ifcopenshell.api
+    assembly = api.root.create_entity(model, ifc_class="IfcElementAssembly", name="MOD-1")
+    api.spatial.assign_container(model, products=[assembly], relating_structure=storey)
+    parts = []
+    for i, x in enumerate((20.0, 24.0)):
+        part = api.root.create_entity(model, ifc_class="IfcBuildingElementProxy", name=f"part {i}")
+        add_box(model, body, part, Obstacle("p", "x", (x, 0.0, 14.0), (4.0, 3.0, 2.0)))
+        parts.append(part)
+    api.aggregate.assign_object(model, products=parts, relating_object=assembly)
+    path = tmp_path / "assembly.ifc"
+    model.write(str(path))
+    result = site_from_ifc(path, ImportOptions(module_classes=("IfcElementAssembly",)))
+    (module,) = result.site.modules
+    assert module.id == assembly.GlobalId and module.storey == 1
+    assert module.size == pytest.approx((8.0, 3.0, 2.0))
+    assert module.place.position == pytest.approx((22.0, 0.0, 13.0))
+    assert [o.id for o in result.site.obstacles if o.ifc_class] == ["BOX"]
+
+
+def test_a_cranes_file_is_checked_like_a_site_files_cranes(tmp_path):
+    cranes = site_to_dict(case_study())["cranes"]
+    path = tmp_path / "cranes.yaml"
+    path.write_text(yaml.safe_dump({"cranes": cranes, "truck_bays": {"TC9": [0.0, 0.0]}}))
+    with pytest.raises(SiteError, match=r"cranes\.yaml: truck_bays\.TC9: unknown crane"):
+        load_cranes_file(path, np.zeros((1, 2)))
+    path.write_text(yaml.safe_dump({"cranes": [{**cranes[0], "jib_height": -1.0}]}))
+    with pytest.raises(SiteError, match=r"cranes\.yaml: cranes\[0\]\.jib_height: must be > 0"):
+        load_cranes_file(path, np.zeros((1, 2)))
+    path.write_text(yaml.safe_dump({"cranes": cranes}))
+    got, bays = load_cranes_file(path, np.zeros((1, 2)))
+    assert [c.id for c in got] == ["TC1", "TC2"]
+    assert math.dist(bays["TC1"][:2], got[0].base) == pytest.approx(7.0)
+    assert math.dist(bays["TC1"][:2], (0, 0)) > math.dist(got[0].base, (0, 0))
+
+
+def test_the_casestudy_command_needs_a_site_file_or_an_ifc_model_to_write():
+    run = CliRunner().invoke(app, ["site", "casestudy"])
+    assert isinstance(run.exception, LiftpathError)
+    assert "give -o SITE, --ifc MODEL.ifc or both" in str(run.exception)

@@ -42,6 +42,8 @@ MIN_EXTENT_M = 0.5
 """a model smaller than this is refused: its length unit is almost certainly wrong"""
 MAX_OFFSET_M = 10_000.0
 """a model farther than this from its origin is refused (float32 scenes lose millimetres there)"""
+MIN_SIZE_M = 0.001
+"""least extent of a box along any axis [m]"""
 DEFAULT_TIMEOUT_S = 300.0
 DEFAULT_MERGE_TOLERANCE_M = 0.05
 MODULE_DENSITY_KG_M3 = 250.0
@@ -155,7 +157,7 @@ def read_ifc(
         "module_classes": list(options.module_classes),
         "module_properties": list(options.module_properties),
         "module_ids": list(options.module_ids),
-        "jobs": options.jobs or len(os.sched_getaffinity(0)),
+        "jobs": options.jobs or _cores(),
     }
     with tempfile.TemporaryDirectory(prefix="liftpath-ifc-") as tmp:
         request_file, result_file = Path(tmp, "request.json"), Path(tmp, "result.json")
@@ -163,6 +165,13 @@ def read_ifc(
         argv = [sys.executable, "-m", "liftpath.site.ifc", str(request_file), str(result_file)]
         data = run_worker(argv, result_file, path, options.timeout_s)
     return _model_from_result(path, data)
+
+
+def _cores() -> int:
+    """Cores this process may use."""
+    if hasattr(os, "sched_getaffinity"):
+        return len(os.sched_getaffinity(0))
+    return os.cpu_count() or 1
 
 
 def check_spf_file(path: Path) -> None:
@@ -293,10 +302,15 @@ def min_area_rectangle(
 
 
 def box_from_vertices(verts: np.ndarray) -> tuple[Vec3, Vec3, float]:
-    """The VA-OBB of a mesh (n, 3): plan rectangle from ``min_area_rectangle``, z from min/max."""
+    """The VA-OBB of a mesh (n, 3): plan rectangle from ``min_area_rectangle``, z from min/max.
+
+    A flat element (a surface, a line) gets ``MIN_SIZE_M`` of thickness: site files need boxes
+    with extent, and growing a box never overstates clearance.
+    """
     (cx, cy), (sx, sy), yaw = min_area_rectangle(verts[:, :2])
     z0, z1 = float(verts[:, 2].min()), float(verts[:, 2].max())
-    return (cx, cy, (z0 + z1) / 2), (sx, sy, z1 - z0), yaw
+    size = (max(sx, MIN_SIZE_M), max(sy, MIN_SIZE_M), max(z1 - z0, MIN_SIZE_M))
+    return (cx, cy, (z0 + z1) / 2), size, yaw
 
 
 # MERGING
@@ -692,11 +706,45 @@ def _is_module(element: Any, request: dict) -> bool:
     return False
 
 
+def _parts(element: Any) -> list:
+    """Every part of an aggregate, parts of parts included."""
+    import ifcopenshell.util.element as element_util
+
+    out, stack = [], list(element_util.get_parts(element))
+    while stack:
+        part = stack.pop()
+        out.append(part)
+        stack += element_util.get_parts(part)
+    return out
+
+
+def _record(element: Any, verts: np.ndarray, numbers: dict[int, int], request: dict) -> dict:
+    """An element and its mesh (n, 3) as the worker's plain data."""
+    import ifcopenshell.util.element as element_util
+
+    center, size, yaw = box_from_vertices(verts)
+    storey = element_util.get_container(element, ifc_class="IfcBuildingStorey")
+    building = element_util.get_container(element, ifc_class="IfcBuilding")
+    props = dict(element_util.get_pset(element, LIFTPATH_PSET) or {})
+    props.pop("id", None)
+    return {
+        "global_id": element.GlobalId,
+        "ifc_class": element.is_a(),
+        "name": element.Name,
+        "storey": numbers.get(storey.id()) if storey is not None else None,
+        "in_building": building is not None,
+        "center": center,
+        "size": size,
+        "yaw": yaw,
+        "module": _is_module(element, request),
+        "props": props,
+    }
+
+
 def extract(request: dict) -> dict:
     """The worker's job: read the model, return its storeys and element boxes as plain data."""
     import ifcopenshell
     import ifcopenshell.geom
-    import ifcopenshell.util.element as element_util
 
     for selector in request["module_properties"]:
         if "." not in selector.partition("=")[0]:
@@ -724,7 +772,15 @@ def extract(request: dict) -> dict:
             chosen.add(model.by_guid(gid))
         except RuntimeError:
             raise LiftpathError(f"--module-id {gid}: no element with this GlobalId") from None
-    products = sorted((e for e in chosen if e.Representation is not None), key=lambda e: e.id())
+    # a module modelled as an assembly without a body of its own is the box of its parts
+    owner: dict[int, Any] = {}
+    for assembly in (e for e in chosen if e.Representation is None and _is_module(e, request)):
+        for part in _parts(assembly):
+            if part.Representation is not None:
+                owner[part.id()] = assembly
+    shaped = {e for e in chosen if e.Representation is not None and e.id() not in owner}
+    selected = len(shaped) + len({a.id() for a in owner.values()})
+    products = sorted(shaped | {model.by_id(i) for i in owner}, key=lambda e: e.id())
     if not products:
         raise LiftpathError("no elements of the selected classes have geometry")
     settings = ifcopenshell.geom.settings()
@@ -732,36 +788,23 @@ def extract(request: dict) -> dict:
     settings.set("disable-opening-subtractions", True)  # openings never widen a box
     iterator = ifcopenshell.geom.iterator(settings, model, request["jobs"], include=products)
     elements, lo, hi = [], np.full(3, np.inf), np.full(3, -np.inf)
+    assembled: dict[int, list[np.ndarray]] = {}
     if iterator.initialize():
         while True:
             shape = iterator.get()
             verts = np.asarray(shape.geometry.verts, float).reshape(-1, 3)
-            if len(verts):
-                element = model.by_id(shape.id)
+            if len(verts) and np.all(np.isfinite(verts)):
                 lo, hi = np.minimum(lo, verts.min(0)), np.maximum(hi, verts.max(0))
-                center, size, yaw = box_from_vertices(verts)
-                storey = element_util.get_container(element, ifc_class="IfcBuildingStorey")
-                building = element_util.get_container(element, ifc_class="IfcBuilding")
-                elements.append(
-                    {
-                        "global_id": element.GlobalId,
-                        "ifc_class": element.is_a(),
-                        "name": element.Name,
-                        "storey": numbers.get(storey.id()) if storey is not None else None,
-                        "in_building": building is not None,
-                        "center": center,
-                        "size": size,
-                        "yaw": yaw,
-                        "module": _is_module(element, request),
-                        "props": element_util.get_pset(element, LIFTPATH_PSET) or {},
-                    }
-                )
+                if shape.id in owner:
+                    assembled.setdefault(owner[shape.id].id(), []).append(verts)
+                else:
+                    elements.append(_record(model.by_id(shape.id), verts, numbers, request))
             if not iterator.next():
                 break
+    for assembly_id, parts in sorted(assembled.items()):
+        elements.append(_record(model.by_id(assembly_id), np.concatenate(parts), numbers, request))
     if elements:
         _check_extent(lo, hi, unit_name)
-    for e in elements:
-        e["props"].pop("id", None)
     return {
         "schema": model.schema,
         "length_unit": unit_name,
@@ -769,8 +812,8 @@ def extract(request: dict) -> dict:
         "project": next((p.Name for p in model.by_type("IfcProject")), None),
         "storeys": storeys,
         "elements": elements,
-        "selected": len(products),
-        "without_geometry": len(products) - len(elements),
+        "selected": selected,
+        "without_geometry": selected - len(elements),
     }
 
 

@@ -57,7 +57,7 @@ def _ifc_class(o: Obstacle) -> str:
     return "IfcWall" if o.kind == "core" else "IfcBuildingElementProxy"
 
 
-def _add_box(model: Any, body: Any, product: Any, o: Obstacle) -> None:
+def add_box(model: Any, body: Any, product: Any, o: Obstacle) -> None:
     """An extruded rectangle (o's footprint, o's height) placed at o's bottom centre and yaw."""
     import ifcopenshell.api.geometry
 
@@ -177,7 +177,7 @@ def site_to_ifc(site: Site) -> Any:
         else:
             container = building if _overlaps(o, extent) else ifc_site
         contents.setdefault(container, []).append(product)
-        _add_box(model, body, product, o)
+        add_box(model, body, product, o)
         pset = api.pset.add_pset(model, product=product, name=LIFTPATH_PSET)
         api.pset.edit_pset(model, pset=pset, properties=props)
     for container, products in contents.items():
