@@ -191,6 +191,12 @@ def place_cranes(
         f" (opposite long sides of the {length:.1f} x {width:.1f} m footprint, {setback:g} m off "
         f"it; TC2 {z2 - z1:g} m above TC1)"
     )
+    boost = cranes[0].load_chart[-1][1] / (CHART_TC1[-1][1] * 1000.0)
+    if boost > 1.0 + 1e-9:
+        heaviest_t = heaviest_kg / 1000
+        description += (
+            f"; load charts scaled x{boost:.2f} for the heaviest module ({heaviest_t:.1f} t)"
+        )
     return Placement(cranes, bays, description)
 
 

@@ -10,7 +10,8 @@ or reads the cranes and returns a validated ``Site``.
 
 Example::
 
-    result = site_from_ifc("duplex.ifc", ImportOptions(built_up_to="1", module_ids=("2O2Fr$t...",)))
+    roof = ImportOptions(module_ids=("3ThA22djr8AQQ9eQMA5s7I",))  # duplex.ifc's roof slab
+    result = site_from_ifc("duplex.ifc", roof)
     save_site(result.site, "duplex.site.yaml")
 
 Run as ``python -m liftpath.site.ifc REQUEST.json RESULT.json`` it is the worker itself.
@@ -98,18 +99,14 @@ class IfcModel:
     storeys: tuple[Storey, ...]
     elements: tuple[ElementBox, ...]
     selected: int
-    """elements of the selected classes that have a representation"""
+    """selected elements with a representation (a module assembly counts once, for its parts)"""
     without_geometry: int
     """of those, the ones IfcOpenShell produced no shape for (they are left out)"""
-
-    def storey(self, number: int) -> Storey:
-        """The storey with this number."""
-        return next(s for s in self.storeys if s.number == number)
 
 
 @dataclass(frozen=True)
 class ImportOptions:
-    """How an IFC model becomes a site; every field has a command-line option of the same name."""
+    """How an IFC model becomes a site; each field is an option of ``liftpath site from-ifc``."""
 
     classes: tuple[str, ...] = ()
     """IFC classes (with subclasses) that become obstacles; empty: every building element"""

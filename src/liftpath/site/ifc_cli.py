@@ -54,12 +54,12 @@ def site_from_ifc_command(
     merge_tolerance: Annotated[
         float,
         typer.Option(
-            help="merge boxes that reach at most this far beyond their elements [m]; 0: never"
+            help="merge boxes that reach at most this far beyond their elements (m); 0: never"
         ),
     ] = 0.05,
     module_density: Annotated[
         float,
-        typer.Option(help="module mass per m³ of its box where the model states none [kg/m³]"),
+        typer.Option(help="module mass per m³ of its box where the model states none (kg/m³)"),
     ] = 250.0,
     jobs: Annotated[
         int | None, typer.Option(help="geometry threads (default: every available core)")
@@ -104,8 +104,9 @@ def site_from_ifc_command(
     )
     if result.cranes_placed:
         typer.echo(f"placed cranes: {result.cranes_placed}")
+    from_model = sum(o.ifc_class is not None for o in site.obstacles)
     typer.echo(
-        f"wrote {output}: {len(site.obstacles)} obstacles from {result.boxes} boxes (merged within "
-        f"{merge_tolerance:g} m), {len(site.modules)} modules to lift, {result.left_out} elements "
-        "not built yet"
+        f"wrote {output}: {from_model} obstacles from {result.boxes} element boxes (merged within "
+        f"{merge_tolerance:g} m) + {len(site.obstacles) - from_model} truck trailers, "
+        f"{len(site.modules)} modules to lift, {result.left_out} elements not built yet"
     )
