@@ -316,15 +316,7 @@ def test_the_case_study_ifc_is_an_ifc4_model_with_its_spatial_structure(casestud
 
 def test_the_case_study_ifc_imports_back_to_the_same_obstacles_within_1_mm(casestudy_ifc, tmp_path):
     site = case_study()
-    cranes = tmp_path / "cranes.yaml"
-    cranes.write_text(
-        yaml.safe_dump(
-            {
-                "cranes": site_to_dict(site)["cranes"],
-                "truck_bays": {k: [*v, TRUCK_DECK] for k, v in TRUCK_BAYS.items()},
-            }
-        )
-    )
+    cranes = save_site(site, tmp_path / "casestudy.site.yaml")  # its cranes and truck bays
     options = ImportOptions(module_properties=("Liftpath.Lift",), merge_tolerance=0.0)
     back = site_from_ifc(casestudy_ifc, options, cranes).site
     assert len(back.obstacles) == len(site.obstacles)
@@ -478,6 +470,14 @@ def test_a_cranes_file_is_checked_like_a_site_files_cranes(tmp_path):
     assert [c.id for c in got] == ["TC1", "TC2"]
     assert math.dist(bays["TC1"][:2], got[0].base) == pytest.approx(7.0)
     assert math.dist(bays["TC1"][:2], (0, 0)) > math.dist(got[0].base, (0, 0))
+    path.write_text(
+        yaml.safe_dump(
+            {"cranes": cranes, "truck_bays": {k: [*v, TRUCK_DECK] for k, v in TRUCK_BAYS.items()}}
+        )
+    )
+    assert load_cranes_file(path, np.zeros((1, 2)))[1] == {
+        k: (*v, TRUCK_DECK) for k, v in TRUCK_BAYS.items()
+    }
 
 
 def test_the_casestudy_command_needs_a_site_file_or_an_ifc_model_to_write():

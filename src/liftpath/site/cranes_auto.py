@@ -210,7 +210,8 @@ def load_cranes_file(
     """Cranes (``cranes``: site-file crane entries) and optional ``truck_bays`` from a file.
 
     ``truck_bays`` maps a crane id to [x, y] or [x, y, deck z]; a crane without one gets a bay
-    7 m behind its mast, away from the building's centre, with a 1.5 m deck.
+    7 m behind its mast, away from the building's centre, with a 1.5 m deck. A whole site file
+    works too: its cranes, and as each crane's truck bay the pick point of its first module.
     """
     from liftpath.site.io import parse_text, site_from_dict
     from liftpath.site.schema import FORMAT
@@ -224,11 +225,17 @@ def load_cranes_file(
         data = parse_text(text, path.suffix.lower())
         if not isinstance(data, dict) or "cranes" not in data:
             raise SiteError("cranes: missing (expected a mapping with a cranes list)")
-        unknown = sorted(set(data) - {"cranes", "truck_bays"})
-        if unknown:
-            raise SiteError(f"{unknown[0]}: unknown field")
-        site = site_from_dict({"format": FORMAT, "name": str(path), "cranes": data["cranes"]})
-        given = data.get("truck_bays") or {}
+        if "format" in data:  # a whole site file: its cranes, and its modules' pick points
+            site = site_from_dict(data)
+            given = {}
+            for m in site.modules:
+                given.setdefault(m.crane, list(m.pick.position))
+        else:
+            unknown = sorted(set(data) - {"cranes", "truck_bays"})
+            if unknown:
+                raise SiteError(f"{unknown[0]}: unknown field")
+            site = site_from_dict({"format": FORMAT, "name": str(path), "cranes": data["cranes"]})
+            given = data.get("truck_bays") or {}
         if not isinstance(given, dict):
             raise SiteError("truck_bays: must be a mapping of crane id to [x, y] or [x, y, z]")
         center = np.asarray(footprint, float).mean(0)

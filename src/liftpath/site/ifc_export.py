@@ -1,9 +1,10 @@
 """A site as an IFC4 model, written with IfcOpenShell's API (the case study as BIM).
 
-Project, site, building and one storey per storey number the site uses (its elevation the lowest
-bottom of what stands on it); every obstacle becomes an element (the core an ``IfcWall``,
-everything else an ``IfcBuildingElementProxy`` with the obstacle's kind as ``ObjectType``) with
-an extruded-rectangle body, its id as ``Name`` and a ``Liftpath`` property set (``Id``, ``Kind``).
+Project, site, building and storeys from 1 up to the highest the site uses (each at the lowest
+bottom of what stands on it, or spaced like the others where nothing does). Every obstacle
+becomes an element (the core an ``IfcWall``, everything else an ``IfcBuildingElementProxy`` with
+the obstacle's kind as ``ObjectType``) with an extruded-rectangle body, its id as ``Name`` and a
+``Liftpath`` property set (``Id``, ``Kind``).
 Obstacles on a storey are contained in it; the others in the building where their plan box meets
 that of the storeys' contents (the case study's merged storey blocks and core), else in the site
 (trucks, site objects, the neighbouring building). The modules still to lift are elements too,
@@ -12,8 +13,7 @@ back with ``--module-property Liftpath.Lift``.
 
 Example::
 
-    model = site_to_ifc(case_study())
-    atomic_write("casestudy.ifc", model.to_string())
+    write_site_ifc(case_study(), "casestudy.ifc")
 """
 
 from __future__ import annotations
@@ -95,6 +95,31 @@ def _storey_elevations(bottoms: dict[int, float]) -> dict[int, float]:
     }
 
 
+def _elements_of(site: Site) -> list[tuple[Obstacle, dict]]:
+    """Every obstacle, and every module to lift as a box at its place pose, with its properties."""
+    items: list[tuple[Obstacle, dict]] = [(o, {"Id": o.id, "Kind": o.kind}) for o in site.obstacles]
+    for m in site.modules:
+        (x, y, z), yaw = m.place.position, m.place.yaw
+        box = Obstacle(
+            id=m.id,
+            kind="module",
+            center=(x, y, z + m.size[2] / 2),
+            size=m.size,
+            yaw=yaw,
+            storey=m.storey,
+            name=f"module {m.id} to lift, storey {m.storey}",
+        )
+        props = {
+            "Id": m.id,
+            "Kind": "module",
+            "Lift": True,
+            "MassT": m.mass / 1000,
+            "Crane": m.crane,
+        }
+        items.append((box, props))
+    return items
+
+
 def site_to_ifc(site: Site) -> Any:
     """The site as an ``ifcopenshell.file`` (IFC4, metres)."""
     import ifcopenshell.api.aggregate
@@ -127,27 +152,7 @@ def site_to_ifc(site: Site) -> Any:
     for spatial in (ifc_site, building):
         api.geometry.edit_object_placement(model, product=spatial)
 
-    items: list[tuple[Obstacle, dict]] = [(o, {"Id": o.id, "Kind": o.kind}) for o in site.obstacles]
-    for m in site.modules:
-        (x, y, z), yaw = m.place.position, m.place.yaw
-        box = Obstacle(
-            id=m.id,
-            kind="module",
-            center=(x, y, z + m.size[2] / 2),
-            size=m.size,
-            yaw=yaw,
-            storey=m.storey,
-            name=f"module {m.id} to lift, storey {m.storey}",
-        )
-        props = {
-            "Id": m.id,
-            "Kind": "module",
-            "Lift": True,
-            "MassT": m.mass / 1000,
-            "Crane": m.crane,
-        }
-        items.append((box, props))
-
+    items = _elements_of(site)
     bottoms: dict[int, float] = {}
     for o, _ in items:
         if o.storey is not None:
