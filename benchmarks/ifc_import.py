@@ -113,10 +113,12 @@ def main() -> None:
             )
             print(rows[-1], flush=True)
     cpus = len(os.sched_getaffinity(0))
+    load = os.getloadavg()[0]
     lines = [
         f"{datetime.date.today().isoformat()}, `.venv/bin/python benchmarks/ifc_import.py`, "
         f"{platform.processor() or platform.machine()}, {cpus}-core CPU (shared), Python "
-        f"{platform.python_version()}. End-to-end `site_from_ifc` (worker process, geometry "
+        f"{platform.python_version()}, load average {load:.1f} at the end. End-to-end "
+        "`site_from_ifc` (worker process, geometry "
         f"iterator on {cpus} threads, boxes, merging within 0.05 m, automatic cranes, "
         f"validation), median of {args.runs} runs. Writing the generated model with "
         f"IfcOpenShell's API took {write_s:.1f} s.",
