@@ -574,16 +574,16 @@ def _module_mass(e: ElementBox, size: Vec3, density: float) -> float:
     return float(mass) * 1000.0 if mass else density * math.prod(size)
 
 
+def plan_corners(box: ElementBox | Obstacle) -> np.ndarray:
+    """The four plan corners (4, 2) of a box with a centre, full sizes and a yaw."""
+    c, s = math.cos(box.yaw), math.sin(box.yaw)
+    half = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]]) * np.array(box.size[:2]) / 2
+    return np.array(box.center[:2]) + half @ np.array([[c, s], [-s, c]])
+
+
 def _footprint_points(elements: list[ElementBox]) -> np.ndarray:
     """Plan corners (4n, 2) of the elements' boxes."""
-    pts = []
-    for e in elements:
-        c, s = math.cos(e.yaw), math.sin(e.yaw)
-        for du in (-0.5, 0.5):
-            for dv in (-0.5, 0.5):
-                u, v = du * e.size[0], dv * e.size[1]
-                pts.append((e.center[0] + u * c - v * s, e.center[1] + u * s + v * c))
-    return np.array(pts)
+    return np.concatenate([plan_corners(e) for e in elements])
 
 
 def _assign_crane(

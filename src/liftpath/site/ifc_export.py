@@ -27,21 +27,15 @@ import numpy as np
 
 from liftpath.files import atomic_write
 from liftpath.site.casestudy import STOREY_HEIGHT
-from liftpath.site.ifc import LIFTPATH_PSET
+from liftpath.site.ifc import LIFTPATH_PSET, plan_corners
 from liftpath.site.model import Obstacle, Site
-
-
-def _corners(o: Obstacle) -> np.ndarray:
-    c, s = math.cos(o.yaw), math.sin(o.yaw)
-    half = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]]) * np.array(o.size[:2]) / 2
-    return np.array(o.center[:2]) + half @ np.array([[c, s], [-s, c]])
 
 
 def _plan_extent(obstacles: list[Obstacle]) -> np.ndarray | None:
     """Plan bounding box (2, 2) of the obstacles, None if there are none."""
     if not obstacles:
         return None
-    pts = np.concatenate([_corners(o) for o in obstacles])
+    pts = np.concatenate([plan_corners(o) for o in obstacles])
     return np.stack([pts.min(0), pts.max(0)])
 
 
@@ -49,7 +43,7 @@ def _overlaps(o: Obstacle, extent: np.ndarray | None) -> bool:
     """Whether an obstacle's plan box meets the extent of what stands on the storeys."""
     if extent is None:
         return o.kind in ("building", "core", "module")
-    pts = _corners(o)
+    pts = plan_corners(o)
     return bool(np.all(pts.max(0) >= extent[0]) and np.all(pts.min(0) <= extent[1]))
 
 
