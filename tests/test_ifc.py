@@ -280,6 +280,9 @@ def test_merging_joins_aligned_neighbours_within_the_tolerance_and_nothing_else(
     (merged,) = merge_obstacles(row, 0.05)
     assert merged.size == pytest.approx((12.08, 3.0, 3.0)) and merged.global_id == "a b c"
     assert merged.id == "a+2"
+    (backwards,) = merge_obstacles(row[::-1], 0.05)
+    assert backwards.center == pytest.approx(merged.center)
+    assert backwards.size == pytest.approx(merged.size)
     assert len(merge_obstacles(row, 0.03)) == 3  # joints wider than the tolerance
     assert len(merge_obstacles([box("a", 0.0), box("b", 4.0, sy=3.2)], 0.05)) == 2  # widths differ
     assert len(merge_obstacles([box("a", 0.0), box("b", 4.0, yaw=0.2)], 0.05)) == 2

@@ -336,6 +336,13 @@ class _Group:
     members: list[Obstacle]
     yaw: float
     iv: np.ndarray  # (m, 3, 2) members' intervals in the group frame
+    bounds: np.ndarray  # (2, 3) world axis-aligned bounds of the members, to skip far pairs
+
+
+def _bounds(o: Obstacle) -> np.ndarray:
+    xy = plan_corners(o)
+    z0, z1 = o.center[2] - o.size[2] / 2, o.center[2] + o.size[2] / 2
+    return np.array([[*xy.min(0), z0], [*xy.max(0), z1]])
 
 
 def _mergeable(g: _Group, h: _Group, tol: float) -> bool:
@@ -373,24 +380,42 @@ def merge_obstacles(obstacles: list[Obstacle], tolerance: float) -> list[Obstacl
     buckets: dict[tuple, list[_Group]] = {}
     for o in obstacles:
         key = (o.kind, o.ifc_class, o.storey)
-        buckets.setdefault(key, []).append(_Group([o], o.yaw, _local_intervals(o, o.yaw)[None]))
+        group = _Group([o], o.yaw, _local_intervals(o, o.yaw)[None], _bounds(o))
+        buckets.setdefault(key, []).append(group)
     out: list[Obstacle] = []
     for groups in buckets.values():
         merged = True
         while merged:
             merged = False
-            for i in range(len(groups)):
-                for j in range(len(groups) - 1, i, -1):
+            i = 0
+            while i < len(groups):
+                g = groups[i]
+                bounds = np.stack([h.bounds for h in groups])  # (n, 2, 3)
+                near = np.all(bounds[:, 0] <= g.bounds[1] + tolerance + 1e-9, axis=1)
+                near &= np.all(bounds[:, 1] >= g.bounds[0] - tolerance - 1e-9, axis=1)
+                near[: i + 1] = False
+                grown = False
+                for j in np.flatnonzero(near)[::-1]:
                     g, h = groups[i], groups[j]
                     if not _same_yaw(g.yaw, h.yaw):
                         continue
                     h_iv = np.stack([_local_intervals(o, g.yaw) for o in h.members])
-                    if _mergeable(g, _Group(h.members, g.yaw, h_iv), tolerance):
+                    if _mergeable(g, _Group(h.members, g.yaw, h_iv, h.bounds), tolerance):
                         groups[i] = _Group(
-                            g.members + h.members, g.yaw, np.concatenate([g.iv, h_iv])
+                            g.members + h.members,
+                            g.yaw,
+                            np.concatenate([g.iv, h_iv]),
+                            np.stack(
+                                [
+                                    np.minimum(g.bounds[0], h.bounds[0]),
+                                    np.maximum(g.bounds[1], h.bounds[1]),
+                                ]
+                            ),
                         )
                         del groups[j]
-                        merged = True
+                        grown = merged = True
+                if not grown:
+                    i += 1
         out += [_group_obstacle(g) for g in groups]
     return out
 
