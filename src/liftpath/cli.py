@@ -219,6 +219,11 @@ def demo(
     print_clearance(clearance_report(scene, np.array([c.start for c in site.cranes])))
 
 
+from liftpath.viewer.command import view as view_command  # noqa: E402 (the viewer owns its command)
+
+app.command("view")(view_command)
+
+
 def main() -> None:
     """Entry point: run the app, turning bad input into one line and exit status 2."""
     try:
