@@ -329,21 +329,44 @@ def test_the_browser_draws_each_crane_part_where_python_puts_it(browser, page_fi
 
 
 def test_the_panel_turns_red_where_a_clearance_breaks_its_rule(browser, site, tmp_path):
-    tc1 = site.cranes[0]
-    slew, depth = math.radians(45.0), tc1.jib_height - 20.0  # hook down into the core
-    q = np.array([[slew, 26.0, 5.0], [slew, 26.0, depth]])
-    track = CraneTrack("TC1", None, np.array([0.0, 10.0]), q, np.zeros((2, 3)), np.zeros(2, bool))
-    bad = LiftPlan(site=site.name, method="test", dt=10.0, cranes=(track,))
+    tc1, tc2 = site.cranes
+    # at t = 10 s TC1's hook is down in the core and TC2's hook hangs across TC1's jib
+    hook2 = np.array(tc2.base) + 20.0 * np.array(
+        [math.cos(1.25 * math.pi), math.sin(1.25 * math.pi)]
+    )
+    slew1 = math.atan2(*(hook2 - np.array(tc1.base))[::-1])
+    q1 = np.array([[slew1, 26.0, 5.0], [slew1, 26.0, tc1.jib_height - 20.0]])
+    q2 = np.array([[1.25 * math.pi, 20.0, 3.0], [1.25 * math.pi, 20.0, 7.0]])
+    still, t = np.zeros((2, 3)), np.array([0.0, 10.0])
+    tracks = tuple(
+        CraneTrack(c.id, None, t, q, still, np.zeros(2, bool)) for c, q in ((tc1, q1), (tc2, q2))
+    )
+    bad = LiftPlan(site=site.name, method="test", dt=10.0, cranes=tracks)
     path = tmp_path / "bad.html"
     atomic_write(path, export_page(site, bad))
     page, _ = open_viewer(browser, path)
-    field = page.locator('[data-crane="TC1"] [data-f="external"]')
+    external = page.locator('[data-crane="TC1"] [data-f="external"]')
+    internal = page.locator('#internal [data-f="internal"]')
     page.evaluate("window.liftpath.setTime(0)")
-    assert field.get_attribute("class") == "value ok"
+    assert external.get_attribute("class") == internal.get_attribute("class") == "value ok"
     page.evaluate("window.liftpath.setTime(10)")
-    assert field.get_attribute("class") == "value bad"
-    assert field.evaluate("e => getComputedStyle(e).color") == "rgb(198, 40, 40)"
+    assert external.get_attribute("class") == internal.get_attribute("class") == "value bad"
+    assert external.evaluate("e => getComputedStyle(e).color") == "rgb(198, 40, 40)"
     assert "CORE" in page.evaluate("window.liftpath.panelText()")
+    page.close()
+
+
+def test_the_timeline_marks_each_pick_and_release_and_jumps_to_it(browser, page_file, plan):
+    page, _ = open_viewer(browser, page_file)
+    marks = page.locator("#events .event")
+    expected = sorted(
+        ((e.t, f"{c.crane} {e.kind}") for c in plan.cranes for e in c.events), key=lambda x: x[0]
+    )
+    assert sorted(marks.all_inner_texts()) == sorted(text for _, text in expected)
+    t_release, _ = next(x for x in expected if x[1] == "TC2 release")
+    page.locator("#events .event", has_text="TC2 release").click()
+    assert page.evaluate("window.liftpath.time()") == pytest.approx(t_release)
+    assert "module 30330" in page.evaluate("window.liftpath.panelText()")
     page.close()
 
 

@@ -27,6 +27,8 @@ const KIND_COLOURS = {
 const OTHER_KIND = "#bdbdbd";
 const PART_COLOURS = { trolley: "#37474f", rope: "#202427", hook: "#455a64", load: "#fff1c1" };
 const LOAD = PART_NAMES.indexOf("load");
+const esc = (text) =>
+  String(text).replace(/[&<>"']/g, (ch) => `&#${ch.charCodeAt(0)};`);
 
 THREE.Object3D.DEFAULT_UP.set(0, 0, 1);
 
@@ -165,6 +167,25 @@ function poseBox(pose, size) {
   return [x, y, z + size[2] / 2, size[0] / 2, size[1] / 2, size[2] / 2, pose.yaw];
 }
 
+// TRUCK BAYS: painted on the ground around each lift's pick point
+for (const c of cranes) {
+  if (!c.lift) continue;
+  const [x, y] = c.lift.pick.position;
+  const [length, width] = c.lift.size;
+  const bay = new THREE.Mesh(
+    new THREE.PlaneGeometry(length * 2.5, width * 1.6),
+    new THREE.MeshBasicMaterial({ color: c.colour, transparent: true, opacity: 0.28 }),
+  );
+  bay.position.set(x, y, 0.03);
+  bay.rotation.z = c.lift.pick.yaw;
+  bay.receiveShadow = true;
+  scene.add(bay);
+  const outline = edges(bay.geometry, c.colour, 0.9);
+  outline.position.copy(bay.position);
+  outline.rotation.z = bay.rotation.z;
+  scene.add(outline);
+}
+
 // MODULES OFF THE HOOK: on the truck before the pick, in place after the release
 for (const c of cranes) {
   if (!c.lift) continue;
@@ -256,7 +277,7 @@ const controls = new OrbitControls(camera, renderer.domElement);
 function frameSite() {
   const fov = THREE.MathUtils.degToRad(camera.fov);
   const fit = Math.min(fov, 2 * Math.atan(Math.tan(fov / 2) * camera.aspect));
-  const distance = (sphere.radius * 0.6) / Math.sin(fit / 2);
+  const distance = (sphere.radius * 0.56) / Math.sin(fit / 2);
   controls.target.copy(sphere.center).setZ(sphere.center.z * 0.6);
   camera.position.copy(controls.target).addScaledVector(home, distance);
   controls.update();
@@ -290,7 +311,7 @@ for (const c of cranes) {
   div.className = "crane";
   div.dataset.crane = c.site.id;
   div.innerHTML = `
-    <h2><span class="swatch" style="background:${c.colour}"></span>${c.site.id}
+    <h2><span class="swatch" style="background:${c.colour}"></span>${esc(c.site.id)}
       <span class="note" data-f="module"></span></h2>
     <div class="row"><span class="k">q</span><span data-f="q"></span></div>
     <div class="row"><span class="k">external</span>
@@ -305,7 +326,7 @@ const pairs = clearance.internal.map((p) => {
   const div = document.createElement("div");
   div.className = "crane";
   div.innerHTML = `
-    <h2>${p.cranes.join(" – ")} <span class="note">internal clearance</span></h2>
+    <h2>${esc(p.cranes.join(" – "))} <span class="note">internal clearance</span></h2>
     <div class="row"><span class="k">distance</span>
       <span><span class="value" data-f="internal"></span>
       <span class="note">rule ≥ ${rules.min_crane_separation_m} m</span></span></div>
@@ -355,7 +376,8 @@ function updatePanel(t, states) {
   rows.push(...kinds.map((k) => [KIND_COLOURS[k] || OTHER_KIND, k.replace("_", " ")]));
   rows.push([PART_COLOURS.load, "module being lifted"]);
   legend.innerHTML = rows
-    .map(([colour, text]) => `<div><span class="swatch" style="background:${colour}"></span>${text}</div>`)
+    .map(([colour, text]) => `<div><span class="swatch" style="background:${colour}"></span>${esc(text)}</div>`,
+    )
     .join("");
 }
 
