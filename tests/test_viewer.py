@@ -29,6 +29,7 @@ from liftpath.liftplan import (
     LiftPlan,
     clearance_timeline,
     plan_to_dict,
+    sample_track,
     save_plan,
     scene_for_plan,
     scripted_plan,
@@ -181,6 +182,14 @@ def test_view_of_a_plan_for_another_site_is_refused_with_a_hint(
     assert not (tmp_path / "x.html").exists()
 
 
+def test_view_export_to_a_place_that_cannot_be_written_says_so(monkeypatch, capsys, plan, tmp_path):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a folder")
+    plan_path = save_plan(plan, tmp_path / "plan.json")
+    code, _, err = run_main(monkeypatch, capsys, "view", plan_path, "--export", blocker / "v.html")
+    assert code == 2 and "--export" in err and "cannot write" in err and err.count("\n") == 1
+
+
 def test_view_serves_the_page_on_localhost_and_opens_it(plan, tmp_path, monkeypatch):
     fetched: dict[str, object] = {}
 
@@ -301,14 +310,13 @@ def test_the_viewer_draws_the_site_and_the_scrubber_moves_the_cranes_and_the_pan
     page.close()
 
 
+BOXES_AT = "(ts) => ts.map(t => [0, 1].map(k => window.liftpath.boxesAt(k, t)))"
+
+
 def test_the_browser_draws_each_crane_part_where_python_puts_it(browser, page_file, site, plan):
     page, _ = open_viewer(browser, page_file)
     t = plan.cranes[0].t
-    js = np.asarray(
-        page.evaluate(
-            "(ts) => ts.map(t => [0, 1].map(k => window.liftpath.boxesAt(k, t)))", t.tolist()
-        )
-    )
+    js = np.asarray(page.evaluate(BOXES_AT, t.tolist()))
     q = np.stack([c.q for c in plan.cranes], 1)  # (T, n, 3)
     sizes = np.array([site.module(c.module).size for c in plan.cranes], np.float32)
     py = np.asarray(
@@ -320,6 +328,16 @@ def test_the_browser_draws_each_crane_part_where_python_puts_it(browser, page_fi
     yaw_gap = np.abs((js[..., 6] - py[..., 6] + math.pi) % (2 * math.pi) - math.pi)
     np.testing.assert_allclose(js[..., :6], py[..., :6], atol=2e-3)
     assert yaw_gap.max() < 1e-5
+    # between time stamps too: the browser samples the plan as liftpath.liftplan.sample_track does
+    mid = 0.5 * (t[:-1] + t[1:])[::7]
+    js_mid = np.asarray(page.evaluate(BOXES_AT, mid.tolist()))
+    q_mid = np.stack([sample_track(c, mid)[0] for c in plan.cranes], 1)
+    py_mid = np.asarray(
+        jax.vmap(crane_boxes, in_axes=(None, 0, None))(
+            crane_params(site.cranes), jnp.asarray(q_mid, jnp.float32), jnp.asarray(sizes)
+        )
+    )
+    np.testing.assert_allclose(js_mid[..., :6], py_mid[..., :6], atol=2e-3)
     # and what is drawn is that model, at the time shown
     now = page.evaluate("window.liftpath.setTime(123.25)")
     drawn = page.evaluate("[0, 1].map(k => window.liftpath.drawnBoxes(k))")

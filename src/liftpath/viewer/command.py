@@ -29,7 +29,9 @@ def view(
         typer.Option("--export", help="write one self-contained HTML file here instead of serving"),
     ] = None,
     no_open: Annotated[bool, typer.Option("--no-open", help="serve, but open no browser")] = False,
-    port: Annotated[int, typer.Option(help="port on 127.0.0.1 (0: any free port)")] = 0,
+    port: Annotated[
+        int, typer.Option(min=0, max=65535, help="port on 127.0.0.1 (0: any free port)")
+    ] = 0,
 ) -> None:
     """Show a lift plan in 3D in the browser: both cranes, the site, clearances over time."""
     from liftpath.errors import LiftpathError
@@ -51,7 +53,10 @@ def view(
         raise LiftpathError(f"{where}: {e}{hint}") from None
     page = export_page(site, plan, source)
     if export is not None:
-        atomic_write(export, page)
+        try:
+            atomic_write(export, page)
+        except OSError as e:
+            raise LiftpathError(f"--export {export}: cannot write: {e.strerror or e}") from None
         typer.echo(f"wrote {export} ({len(page) / 1e6:.1f} MB): open it in any browser")
         return
     try:
