@@ -361,6 +361,11 @@ def _check_track(c: dict, k: int) -> None:
         i = int(np.argmax(np.diff(t) <= 0)) + 1
         raise LiftpathError(f"{where}.t_s[{i}]: time stamps must increase (got {t[i]:g})")
     for i, e in enumerate(c["events"]):
+        if e["module"] != c["module"]:
+            raise LiftpathError(
+                f"{where}.events[{i}].module: {e['module']!r} is not the crane's module "
+                f"{c['module']!r}"
+            )
         if not t[0] - 1e-9 <= e["t_s"] <= t[-1] + 1e-9:
             raise LiftpathError(
                 f"{where}.events[{i}].t_s: {e['t_s']:g} s is outside the track "
@@ -501,7 +506,7 @@ def sample_track(track: CraneTrack, t: np.ndarray) -> tuple[np.ndarray, np.ndarr
     q = np.asarray(track.q, float)
     slew = np.unwrap(q[:, 0])
     out = np.stack([np.interp(t, track.t, col) for col in (slew, q[:, 1], q[:, 2])], -1)
-    out[:, 0] = np.asarray(wrap_angle(out[:, 0]))
+    out[:, 0] = (out[:, 0] + np.pi) % (2 * np.pi) - np.pi
     idx = np.clip(np.searchsorted(track.t, t, side="right") - 1, 0, len(track.t) - 1)
     return out, np.asarray(track.loaded, bool)[idx]
 
@@ -601,18 +606,6 @@ def clearance_timeline(scene: Scene, plan: LiftPlan) -> ClearanceTimeline:
         min_clearance_m=rules.min_clearance_m,
         min_crane_separation_m=rules.min_crane_separation_m,
     )
-
-
-def timeline_summary(tl: ClearanceTimeline) -> dict[str, Any]:
-    """Least clearances and how many time stamps break a rule, as plain metrics."""
-    return {
-        "min_external_clearance_m": {
-            k: float(tl.external[i].min()) for i, k in enumerate(tl.crane_ids)
-        },
-        "min_internal_clearance_m": float(tl.internal.min()) if len(tl.pairs) else None,
-        "steps_breaking_clearance_rule": int((~tl.external_ok).any(0).sum()),
-        "steps_breaking_separation_rule": int((~tl.internal_ok).any(0).sum()),
-    }
 
 
 # A SCRIPTED DEMONSTRATION (NOT A PLANNER)
