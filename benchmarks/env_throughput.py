@@ -10,9 +10,9 @@ from __future__ import annotations
 import sys
 
 import jax
-from record import median_seconds, record
 
 import liftpath.env as lenv
+from record import median_seconds, record
 
 STEPS = 200
 
@@ -46,7 +46,8 @@ def main() -> None:
         run = rollout_fn(env, params, batch)
         key = jax.random.PRNGKey(0)
         run(key).block_until_ready()
-        seconds = median_seconds(lambda run=run: run(key).block_until_ready(), 3 if batch > 1 else 5)
+        repeats = 3 if batch > 1 else 5
+        seconds = median_seconds(lambda run=run, key=key: run(key).block_until_ready(), repeats)
         rate = batch * STEPS / seconds
         best = max(best, rate)
         lines.append(f"| {batch:,} | {rate:,.0f} |")

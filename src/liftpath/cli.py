@@ -19,6 +19,7 @@ from rich.table import Table
 
 from liftpath.errors import LiftpathError
 from liftpath.site.ifc_cli import site_from_ifc_command
+from liftpath.viewer.command import view as view_command
 
 app = typer.Typer(
     help="Plan the lifting paths of tower cranes that share a modular construction site.",
@@ -29,6 +30,7 @@ app = typer.Typer(
 site_app = typer.Typer(help="Site files: write, check and describe them.", no_args_is_help=True)
 app.add_typer(site_app, name="site")
 site_app.command("from-ifc")(site_from_ifc_command)
+app.command("view")(view_command)
 console = Console(width=max(Console().width, 120))
 
 SiteArg = Annotated[
@@ -229,11 +231,6 @@ def demo(
     )
     scene = Scene.from_site(site)
     print_clearance(clearance_report(scene, np.array([c.start for c in site.cranes])))
-
-
-from liftpath.viewer.command import view as view_command  # noqa: E402 (the viewer owns its command)
-
-app.command("view")(view_command)
 
 
 def main() -> None:
