@@ -1,15 +1,17 @@
 """Sweep tables: the obstacles each crane part can come near, per slew sector and trolley band.
 
-The environment steps millions of times a second, so it cannot measure every part against every
-obstacle. When a scene is compiled, each crane's slew circle is cut into ``sectors`` and its
-trolley range into ``bands``; for each cell, every obstacle whose bounding circle stays farther
-than ``cap`` from everything the crane's parts can sweep there is dropped. At run time a part is
-measured only against its cell's list, so a clearance is exact wherever it is below ``cap`` and
-reported as ``cap`` otherwise (``capped_clearance``); the rules (0.6 m, 2 m) lie far below it.
+The environment steps hundreds of thousands of times a second, so it cannot measure every part
+against every obstacle. When a scene is compiled, each crane's slew circle is cut into ``sectors``
+and its trolley range into ``bands``; for each cell, an obstacle is kept on a part's list only if
+its exact distance to a box holding everything that part can sweep there is below ``cap``. At run
+time a part is measured against its cell's list only, so every clearance is exact wherever it is
+below ``cap`` and reported as ``cap`` otherwise; the rules (0.6 m, 2 m) lie far below it.
 
-Two lists per cell: the hanging parts (rope, hook and a load as large as the biggest module, by
-slew sector and trolley band) and the upper parts (jib, counter-jib and trolley, by slew sector;
-their height never changes, so most obstacles drop out by height alone).
+Three lists per cell: the load (as large as the biggest module carried), the hook block and rope
+(small), and the upper parts (jib, counter-jib, trolley: their height never changes, so most
+obstacles drop out by height alone; the list is empty on sites like the case study). Pairs of
+parts of two cranes that can never come within ``cap`` of each other, and the upper parts against
+the modules standing on trucks or set down, are left out the same way (``SweepPlan``).
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import chex
 import jax
@@ -26,8 +29,11 @@ import numpy as np
 from liftpath.crane.params import CraneParams
 from liftpath.crane.parts import (
     HANGING_PARTS,
+    HOOK,
     LOAD,
     MAST,
+    PART_NAMES,
+    ROPE,
     crane_boxes,
     guided_load_yaw,
     in_corridors,
@@ -39,7 +45,6 @@ from liftpath.site.model import Crane, Obstacle
 FAR = 1.0e6
 UPPER_PARTS = (1, 2, 3)
 """jib, counter-jib and trolley: the parts whose height never changes"""
-
 DUMMY_DISTANCE = 1.0e5
 """where padding entries of the lists stand: far from everything"""
 
@@ -47,10 +52,22 @@ DUMMY_DISTANCE = 1.0e5
 @chex.dataclass(frozen=True)
 class SweepTables:
     obstacles: chex.Array  # (m + 1, 8) cx, cy, cz, hx, hy, hz, cos yaw, sin yaw; last is padding
-    hanging: chex.Array  # (n, sectors, bands, k_hanging) int32 obstacle indices
-    upper: chex.Array  # (n, sectors, k_upper) int32 obstacle indices
+    load: chex.Array  # (n, sectors, bands, k_load) int32 obstacle indices near the load
+    hook: chex.Array  # (n, sectors, bands, k_hook) int32 ... near the hook block and rope
+    upper: chex.Array  # (n, sectors, k_upper) int32 ... near jib, counter-jib, trolley (may be 0)
     band_min: chex.Array  # (n,) trolley radius where band 0 starts [m]
     band_width: chex.Array  # (n,) [m]
+
+
+@dataclass(frozen=True)
+class SweepPlan:
+    """The static part of a compiled scene: which checks can be skipped, proven at compile time."""
+
+    internal_pairs: tuple[tuple[int, int, int, int], ...]
+    """(crane i, crane j, part of i, part of j) pairs that can come within the cap"""
+    upper_meets_modules: bool
+    """whether an upper part can come within the cap of a module on its truck or set down"""
+    cap: float = 5.0
 
 
 def obstacle_components(obstacles: Sequence[Obstacle]) -> np.ndarray:
@@ -75,21 +92,17 @@ def _cell_boxes(
 ) -> np.ndarray:
     """Boxes (sectors, len(r0), 7) holding every slew sector x radial interval, grown in plan."""
     half_angle = math.pi / sectors
-    mid = -math.pi + (2 * np.arange(sectors) + 1) * half_angle  # (sectors,)
+    mid = -math.pi + (2 * np.arange(sectors) + 1) * half_angle
     inner = r0 * math.cos(half_angle)  # the chord closes the sector on the inside
     centre_r = 0.5 * (inner + r1)[None, :]
-    cx = base[0] + centre_r * np.cos(mid)[:, None]
-    cy = base[1] + centre_r * np.sin(mid)[:, None]
-    hx = 0.5 * (r1 - inner)[None, :] + grow_radial
-    hy = r1[None, :] * math.sin(half_angle) + grow_tangential
-    shape = cx.shape
+    shape = (sectors, len(r0))
     return np.stack(
         [
-            cx,
-            cy,
+            base[0] + centre_r * np.cos(mid)[:, None],
+            base[1] + centre_r * np.sin(mid)[:, None],
             np.full(shape, 0.5 * (z0 + z1)),
-            hx + 0 * cx,
-            hy + 0 * cx,
+            np.broadcast_to(0.5 * (r1 - inner)[None, :] + grow_radial, shape),
+            np.broadcast_to(r1[None, :] * math.sin(half_angle) + grow_tangential, shape),
             np.full(shape, 0.5 * (z1 - z0)),
             np.broadcast_to(mid[:, None], shape),
         ],
@@ -101,16 +114,22 @@ def _near(cells: np.ndarray, boxes: np.ndarray, cap: float) -> list[np.ndarray]:
     """For each cell box, the indices of the obstacle boxes closer than ``cap``."""
     from liftpath.geometry import box_distance
 
+    if len(boxes) == 0:
+        return [np.zeros(0, int)] * int(np.prod(cells.shape[:-1]))
     d = box_distance(cells.reshape(-1, 1, 7), boxes[None])
     return [np.flatnonzero(row < cap) for row in d]
 
 
-def _pad(lists: list[np.ndarray], shape: tuple[int, ...], pad: int) -> np.ndarray:
-    k = max(1, max(len(x) for x in lists))
+def _pad(lists: list[np.ndarray], shape: tuple[int, ...], pad: int, least: int = 1) -> np.ndarray:
+    k = max(least, max(len(x) for x in lists))
     out = np.full((len(lists), k), pad, np.int32)
     for i, x in enumerate(lists):
         out[i, : len(x)] = x
     return out.reshape(*shape, k)
+
+
+def _obstacle_boxes(comp: np.ndarray) -> np.ndarray:
+    return np.concatenate([comp[:, :6], np.arctan2(comp[:, 7], comp[:, 6])[:, None]], 1)
 
 
 def sweep_tables(
@@ -123,73 +142,125 @@ def sweep_tables(
 ) -> SweepTables:
     """Compile the lists; ``max_load_size`` (length, width, height) bounds every load carried.
 
-    Every cell is covered by a box: the slew sector between two trolley radii, grown by half the
-    load's length along the jib and half its width across (plus what the load's corners travel
-    while the slew crosses the sector). An obstacle stays on the cell's list when its exact
-    distance to that box is below ``cap``, so nothing a part can come within ``cap`` of is left out.
+    Each cell's box is the slew sector between two trolley radii, grown by the part's half length
+    along the jib and half width across (plus what its corners travel while the slew crosses the
+    sector), spanning every height the part can take.
     """
     comp = obstacle_components(obstacles)
     m = len(obstacles)
-    boxes = np.concatenate([comp[:m, :6], np.arctan2(comp[:m, 7], comp[:m, 6])[:, None]], 1).astype(
-        np.float32
-    )
+    boxes = _obstacle_boxes(comp[:m]).astype(np.float32)
     length, width, height = max_load_size
-    corner_travel = math.hypot(length, width) * math.pi / sectors
-    hanging, upper = [], []
+    load, hook, upper = [], [], []
     for c in cranes:
         g = c.geometry
-        r_lo, r_hi = c.trolley_range
-        edges = np.linspace(r_lo, r_hi, bands + 1)
-        lowest = c.jib_height - c.hook_range[1] - g.rigging_height - height
-        cells = _cell_boxes(
-            c.base,
-            sectors,
-            edges[:-1],
-            edges[1:],
-            max(0.5 * length, 0.4) + corner_travel,
-            max(0.5 * width, 0.4) + corner_travel,
-            lowest,
-            c.jib_height - g.trolley_height,
+        edges = np.linspace(*c.trolley_range, bands + 1)
+        z_hook_low = c.jib_height - c.hook_range[1]
+
+        def near(
+            half_l: float,
+            half_w: float,
+            z0: float,
+            z1: float,
+            c: Crane = c,
+            r0: np.ndarray = edges[:-1],
+            r1: np.ndarray = edges[1:],
+        ) -> list:
+            travel = math.hypot(half_l, half_w) * 2 * math.pi / sectors  # corners, across a sector
+            cells = _cell_boxes(c.base, sectors, r0, r1, half_l + travel, half_w + travel, z0, z1)
+            return _near(cells, boxes, cap)
+
+        load += near(
+            0.5 * length, 0.5 * width, z_hook_low - g.rigging_height - height, c.jib_height
         )
-        hanging += _near(cells, boxes, cap)
-        top, bottom = (
-            c.jib_height + g.jib_depth,
-            c.jib_height - max(g.counterweight_drop, g.trolley_height),
-        )
+        hook += near(0.4, 0.4, z_hook_low, c.jib_height - g.trolley_height)
+        # upper parts: the jib and the counter-jib (pointing the other way), trolley included
         half_w = 0.5 * max(g.jib_width, g.trolley_length) + 0.5 * g.jib_width
-        jib = _cell_boxes(
-            c.base, sectors, np.array([0.0]), np.array([c.jib_length]), half_w, half_w, bottom, top
+        z0, z1 = (
+            c.jib_height - max(g.counterweight_drop, g.trolley_height),
+            c.jib_height + g.jib_depth,
         )
-        counter = _cell_boxes(
-            c.base,
-            sectors,
-            np.array([0.0]),
-            np.array([c.counter_jib_length]),
-            half_w,
-            half_w,
-            bottom,
-            top,
-        )
-        counter = np.roll(counter, sectors // 2, axis=0)  # the counter-jib points the other way
-        near_jib, near_counter = _near(jib, boxes, cap), _near(counter, boxes, cap)
-        upper += [np.union1d(a, b) for a, b in zip(near_jib, near_counter, strict=True)]
+        arms = [
+            _cell_boxes(c.base, sectors, np.zeros(1), np.array([reach]), half_w, half_w, z0, z1)
+            for reach in (c.jib_length, c.counter_jib_length)
+        ]
+        arms[1] = np.roll(arms[1], sectors // 2, axis=0)
+        upper += [
+            np.union1d(a, b) for a, b in zip(*(_near(x, boxes, cap) for x in arms), strict=True)
+        ]
     n = len(cranes)
+    widths = [(c.trolley_range[1] - c.trolley_range[0]) / bands for c in cranes]
     return SweepTables(
         obstacles=jnp.asarray(comp),
-        hanging=jnp.asarray(_pad(hanging, (n, sectors, bands), m)),
-        upper=jnp.asarray(_pad(upper, (n, sectors), m)),
+        load=jnp.asarray(_pad(load, (n, sectors, bands), m)),
+        hook=jnp.asarray(_pad(hook, (n, sectors, bands), m)),
+        upper=jnp.asarray(_pad(upper, (n, sectors), m, least=0)),
         band_min=jnp.asarray(np.array([c.trolley_range[0] for c in cranes], np.float32)),
-        band_width=jnp.asarray(
-            np.array(
-                [(c.trolley_range[1] - c.trolley_range[0]) / bands for c in cranes], np.float32
-            )
-        ),
+        band_width=jnp.asarray(np.array(widths, np.float32)),
     )
+
+
+def _part_reach(c: Crane, max_load_size: tuple[float, float, float]) -> list[tuple]:
+    """For each part: (inner radius, outer radius, lowest z, highest z) over every configuration."""
+    g = c.geometry
+    (r0, r1), (h0, h1) = c.trolley_range, c.hook_range
+    z, length, width, height = c.jib_height, *max_load_size
+    load_half = math.hypot(0.5 * length, 0.5 * width)
+    half_jib = 0.5 * g.jib_width
+    return [
+        (0.0, g.mast_width / math.sqrt(2), 0.0, z),
+        (0.0, math.hypot(c.jib_length, half_jib), z, z + g.jib_depth),
+        (
+            0.0,
+            math.hypot(c.counter_jib_length, half_jib),
+            z - g.counterweight_drop,
+            z + g.jib_depth,
+        ),
+        (r0 - g.trolley_length, r1 + g.trolley_length, z - g.trolley_height, z),
+        (r0 - 0.1, r1 + 0.1, z - h1 + g.hook_block_height, z - g.trolley_height),
+        (r0 - 0.6, r1 + 0.6, z - h1, z - h0 + g.hook_block_height),
+        (
+            r0 - load_half,
+            r1 + load_half,
+            z - h1 - g.rigging_height - height,
+            z - h0 - g.rigging_height,
+        ),
+    ]
+
+
+def _gap(a: tuple, b: tuple, distance: float) -> float:
+    """A lower bound on the distance between two parts' reaches, masts ``distance`` apart."""
+    (ai, ao, az0, az1), (bi, bo, bz0, bz1) = a, b
+    plan = max(0.0, distance - ao - bo, ai - distance - bo, bi - distance - ao)
+    return math.hypot(plan, max(0.0, az0 - bz1, bz0 - az1))
+
+
+def sweep_plan(
+    cranes: Sequence[Crane],
+    max_load_size: tuple[float, float, float],
+    module_boxes: np.ndarray,
+    cap: float = 5.0,
+) -> SweepPlan:
+    """Prove, once, which checks can never matter. ``module_boxes`` (k, 7): every resting pose."""
+    reach = [_part_reach(c, max_load_size) for c in cranes]
+    pairs = []
+    for i, j in itertools.combinations(range(len(cranes)), 2):
+        d = math.dist(cranes[i].base, cranes[j].base)
+        for pi, pj in itertools.product(range(len(PART_NAMES)), repeat=2):
+            if _gap(reach[i][pi], reach[j][pj], d) < cap:
+                pairs.append((i, j, pi, pj))
+    z0 = module_boxes[:, 2] - module_boxes[:, 5]
+    z1 = module_boxes[:, 2] + module_boxes[:, 5]
+    meets = any(
+        bool(np.any(np.maximum(parts[k][2] - z1, z0 - parts[k][3]) < cap))
+        for parts in reach
+        for k in UPPER_PARTS
+    )
+    return SweepPlan(internal_pairs=tuple(pairs), upper_meets_modules=meets, cap=cap)
 
 
 def cell(tables: SweepTables, q: chex.Array) -> tuple[chex.Array, chex.Array]:
     """Slew sector and trolley band (each (n,) int32) of configurations q (n, 3)."""
-    sectors, bands = tables.hanging.shape[1], tables.hanging.shape[2]
+    sectors, bands = tables.load.shape[1], tables.load.shape[2]
     sector = jnp.floor((q[:, 0] + jnp.pi) / (2 * jnp.pi) * sectors).astype(jnp.int32)
     band = jnp.floor((q[:, 1] - tables.band_min) / tables.band_width).astype(jnp.int32)
     return jnp.clip(sector, 0, sectors - 1), jnp.clip(band, 0, bands - 1)
@@ -204,108 +275,17 @@ class CappedClearance:
     nearest_part: chex.Array  # (n, 8) components of the closest part
     nearest_obstacle: chex.Array  # (n, 8) components of the nearest obstacle
     internal: chex.Array  # (n_pairs,) least distance between the cranes of each pair, capped [m]
-    internal_parts: chex.Array  # (n_pairs, 2) closest part of each crane
     internal_ok: chex.Array  # (n_pairs,) bool
 
 
-def part_components(boxes: chex.Array) -> chex.Array:
-    """Crane part boxes (n, 7, 7) as kernel components (n, 7, 8)."""
-    return _box_components(boxes)
-
-
-def _unstack(x: chex.Array) -> tuple[chex.Array, ...]:
-    return tuple(x[..., i] for i in range(8))
+def box_components(boxes: chex.Array) -> chex.Array:
+    """(..., 7) boxes as (..., 8) kernel components (cos and sin in place of the yaw)."""
+    return jnp.concatenate([boxes[..., :6], jnp.cos(boxes[..., 6:]), jnp.sin(boxes[..., 6:])], -1)
 
 
 def _dist(a: chex.Array, b: chex.Array) -> chex.Array:
-    return distance_components(_unstack(a), _unstack(b))
-
-
-def capped_clearance(
-    tables: SweepTables,
-    cranes: CraneParams,
-    rules: chex.Array,
-    q: chex.Array,
-    loaded: chex.Array,
-    present: chex.Array,
-    load_size: chex.Array,
-    corridors: chex.Array,
-    resting: chex.Array,
-    resting_here: chex.Array,
-    cap: float,
-) -> CappedClearance:
-    """The scene query on the sweep tables: exact below ``cap``, for configurations q (n, 3).
-
-    ``present`` (n,) switches whole cranes off (stage C1 has one); ``resting`` (n, 7) are the
-    modules standing on their trucks or set down, obstacles for every crane where ``resting_here``.
-    """
-    n = q.shape[0]
-    inside = in_corridors(cranes, q, load_size, corridors, rules[2], rules[3])  # (n, 2)
-    boxes = crane_boxes(cranes, q, load_size, guided_load_yaw(q, inside, corridors))
-    parts = part_components(boxes)  # (n, 7, 8)
-    exists = part_mask(loaded) & present[:, None]
-    sector, band = cell(tables, q)
-    rows = jnp.arange(n)
-    near_hanging = tables.hanging[rows, sector, band]  # (n, kh)
-    near_upper = tables.upper[rows, sector]  # (n, ku)
-    hanging, upper = jnp.array(HANGING_PARTS), jnp.array(UPPER_PARTS)
-    obst_hang, obst_up = tables.obstacles[near_hanging], tables.obstacles[near_upper]
-
-    # STATIC OBSTACLES from the cell's lists
-    d_hang = _dist(parts[:, hanging, None], obst_hang[:, None])  # (n, 3, kh)
-    d_up = _dist(parts[:, upper, None], obst_up[:, None])  # (n, 3, ku)
-
-    # DYNAMIC OBSTACLES: resting modules, and the own mast for the hanging parts
-    rest = jnp.concatenate([_box_components(resting), parts[:, MAST]], 0)  # (n + n, 8)
-    moving = parts[:, 1:]  # (n, 6, 8)
-    d_dyn = _dist(moving[:, :, None], rest[None, None])  # (n, 6, 2n)
-    own_mast = jnp.arange(2 * n)[None, None, :] == (n + rows)[:, None, None]
-    is_hanging = jnp.isin(jnp.arange(1, 7), hanging)[None, :, None]
-    dyn_valid = jnp.concatenate([jnp.broadcast_to(resting_here, (n, n)), own_mast[:, 0, n:]], -1)
-    dyn_valid = jnp.where(own_mast, is_hanging, dyn_valid[:, None, :])
-    d_dyn = jnp.where(dyn_valid, d_dyn, FAR)
-
-    # PER PART: the nearest of each kind, found by one reduction that keeps value and column
-    d_hang = jnp.where(exists[:, hanging, None], d_hang, FAR)
-    d_up = jnp.where(exists[:, upper, None], d_up, FAR)
-    d_dyn = jnp.where(exists[:, 1:, None], d_dyn, FAR)
-    m_hang, c_hang = min_and_index(d_hang)  # (n, 3)
-    m_up, c_up = min_and_index(d_up)  # (n, 3)
-    m_dyn, c_dyn = min_and_index(d_dyn)  # (n, 6), parts 1-6
-    dyn_ids = jnp.concatenate([-2 - jnp.arange(n), jnp.full((n,), -1)]).astype(jnp.int32)
-    rest_b = jnp.broadcast_to(rest, (n, 2 * n, 8))
-    dist, ident, box = [jnp.full((n,), FAR)], [jnp.full((n,), -1)], [parts[:, MAST]]
-    for p in range(1, 7):
-        static, i = (m_hang, c_hang, near_hanging, obst_hang), HANGING_PARTS
-        if p in UPPER_PARTS:
-            static, i = (m_up, c_up, near_upper, obst_up), UPPER_PARTS
-        m_s, c_s, ids_s, boxes_s = static
-        j = i.index(p)
-        dynamic = m_dyn[:, p - 1] < m_s[:, j]
-        dist.append(jnp.where(dynamic, m_dyn[:, p - 1], m_s[:, j]))
-        ident.append(
-            jnp.where(dynamic, _take(dyn_ids[None], c_dyn[:, p - 1]), _take(ids_s, c_s[:, j]))
-        )
-        box.append(
-            jnp.where(dynamic[:, None], _take(rest_b, c_dyn[:, p - 1]), _take(boxes_s, c_s[:, j]))
-        )
-    part_dist, part_id, part_box = jnp.stack(dist, 1), jnp.stack(ident, 1), jnp.stack(box, 1)
-    least, part = min_and_index(part_dist)
-
-    # RULES: the load alone may be exempt, inside its approach corridor
-    exempt = jnp.any(inside, -1) & loaded
-    required = jnp.where((jnp.arange(7) == LOAD)[None] & exempt[:, None], rules[4], rules[0])
-    internal, internal_parts = _internal(parts, exists)
-    return CappedClearance(
-        external=jnp.minimum(least, cap),
-        external_id=_take(part_id, part),
-        external_part=part,
-        external_ok=jnp.all(part_dist >= required - ROUNDING, -1),
-        nearest_part=_take(parts, part),
-        nearest_obstacle=_take(part_box, part),
-        internal=jnp.minimum(internal, cap),
-        internal_parts=internal_parts,
-        internal_ok=internal >= rules[1] - ROUNDING,
+    return distance_components(
+        tuple(a[..., i] for i in range(8)), tuple(b[..., i] for i in range(8))
     )
 
 
@@ -332,17 +312,110 @@ def _take(x: chex.Array, index: chex.Array) -> chex.Array:
     return jnp.sum(jnp.where(hot, x, 0), 1).astype(x.dtype)
 
 
-def _box_components(boxes: chex.Array) -> chex.Array:
-    return jnp.concatenate([boxes[..., :6], jnp.cos(boxes[..., 6:]), jnp.sin(boxes[..., 6:])], -1)
+def capped_clearance(
+    tables: SweepTables,
+    plan: SweepPlan,
+    cranes: CraneParams,
+    rules: chex.Array,
+    q: chex.Array,
+    loaded: chex.Array,
+    present: chex.Array,
+    load_size: chex.Array,
+    corridors: chex.Array,
+    resting: chex.Array,
+    resting_here: chex.Array,
+) -> CappedClearance:
+    """The scene query on the sweep tables: exact below ``plan.cap``, for configurations q (n, 3).
+
+    ``present`` (n,) switches whole cranes off (stage C1 has one); ``resting`` (n, 7) are the
+    modules standing on their trucks or set down, obstacles for every crane where ``resting_here``.
+    """
+    n = q.shape[0]
+    inside = in_corridors(cranes, q, load_size, corridors, rules[2], rules[3])  # (n, 2)
+    parts = box_components(crane_boxes(cranes, q, load_size, guided_load_yaw(q, inside, corridors)))
+    exists = part_mask(loaded) & present[:, None]
+    sector, band = cell(tables, q)
+    rows = jnp.arange(n)
+
+    # CHECKS: (parts, obstacle ids (n, k), obstacle boxes (n, k, 8)); ids < 0 are dynamic
+    checks = []
+    for part_ids, table in (((LOAD,), tables.load), ((ROPE, HOOK), tables.hook)):
+        ids = table[rows, sector, band]
+        checks.append((part_ids, ids, tables.obstacles[ids]))
+    if tables.upper.shape[-1]:
+        ids = tables.upper[rows, sector]
+        checks.append((UPPER_PARTS, ids, tables.obstacles[ids]))
+    # dynamic: the modules on their trucks or set down, and the crane's own mast
+    rest = jnp.concatenate([box_components(resting), parts[:, MAST]], 0)  # (2n, 8)
+    rest_ids = jnp.concatenate([-2 - jnp.arange(n), jnp.full((n,), -1)]).astype(jnp.int32)
+    here = jnp.concatenate([jnp.broadcast_to(resting_here, (n, n)), jnp.eye(n, dtype=bool)], -1)
+    checks.append(
+        (
+            HANGING_PARTS,
+            jnp.broadcast_to(rest_ids, (n, 2 * n)),
+            jnp.broadcast_to(rest, (n, 2 * n, 8)),
+            here,
+        )
+    )
+    if plan.upper_meets_modules:
+        checks.append(
+            (
+                UPPER_PARTS,
+                jnp.broadcast_to(rest_ids[:n], (n, n)),
+                jnp.broadcast_to(rest[:n], (n, n, 8)),
+                here[:, :n],
+            )
+        )
+
+    # PER PART: the nearest of every check, by one reduction that keeps value and column
+    best = {
+        p: (jnp.full((n,), FAR), jnp.full((n,), -1, jnp.int32), parts[:, MAST]) for p in range(1, 7)
+    }
+    for check in checks:
+        part_ids, ids, boxes = check[:3]
+        d = _dist(parts[:, jnp.array(part_ids), None], boxes[:, None])  # (n, parts, k)
+        valid = exists[:, jnp.array(part_ids), None]
+        if len(check) == 4:
+            valid &= check[3][:, None, :]
+        least, col = min_and_index(jnp.where(valid, d, FAR))
+        for j, p in enumerate(part_ids):
+            closer = least[:, j] < best[p][0]
+            best[p] = (
+                jnp.where(closer, least[:, j], best[p][0]),
+                jnp.where(closer, _take(ids, col[:, j]), best[p][1]),
+                jnp.where(closer[:, None], _take(boxes, col[:, j]), best[p][2]),
+            )
+    part_dist = jnp.stack([jnp.full((n,), FAR)] + [best[p][0] for p in range(1, 7)], 1)
+    least, part = min_and_index(part_dist)
+    part_id = jnp.stack([jnp.full((n,), -1, jnp.int32)] + [best[p][1] for p in range(1, 7)], 1)
+    part_box = jnp.stack([parts[:, MAST]] + [best[p][2] for p in range(1, 7)], 1)
+
+    # RULES: the load alone may be exempt, inside its approach corridor
+    exempt = jnp.any(inside, -1) & loaded
+    required = jnp.where((jnp.arange(7) == LOAD)[None] & exempt[:, None], rules[4], rules[0])
+    internal = _internal(parts, exists, plan, n)
+    return CappedClearance(
+        external=jnp.minimum(least, plan.cap),
+        external_id=_take(part_id, part),
+        external_part=part,
+        external_ok=jnp.all(part_dist >= required - ROUNDING, -1),
+        nearest_part=_take(parts, part),
+        nearest_obstacle=_take(part_box, part),
+        internal=jnp.minimum(internal, plan.cap),
+        internal_ok=internal >= rules[1] - ROUNDING,
+    )
 
 
-def _internal(parts: chex.Array, exists: chex.Array) -> tuple[chex.Array, chex.Array]:
-    n, p = exists.shape
-    pairs = list(itertools.combinations(range(n), 2))
-    if not pairs:
-        return jnp.zeros((0,)), jnp.zeros((0, 2), jnp.int32)
-    i, j = (jnp.array(x) for x in zip(*pairs, strict=True))
-    d = _dist(parts[i][:, :, None], parts[j][:, None, :])  # (pairs, 7, 7)
-    d = jnp.where(exists[i][:, :, None] & exists[j][:, None, :], d, FAR).reshape(len(pairs), -1)
-    least, flat = min_and_index(d)
-    return least, jnp.stack([flat // p, flat % p], -1)
+def _internal(parts: chex.Array, exists: chex.Array, plan: SweepPlan, n: int) -> chex.Array:
+    """(n_pairs,) least distance between every pair of cranes, over the pairs of parts that can
+    come within the cap (proven at compile time; FAR where none can)."""
+    out = []
+    for i, j in itertools.combinations(range(n), 2):
+        pairs = [(a, b) for ci, cj, a, b in plan.internal_pairs if (ci, cj) == (i, j)]
+        if not pairs:
+            out.append(jnp.array(FAR))
+            continue
+        a, b = (jnp.array(x) for x in zip(*pairs, strict=True))
+        d = _dist(parts[i, a], parts[j, b])
+        out.append(jnp.min(jnp.where(exists[i, a] & exists[j, b], d, FAR)))
+    return jnp.stack(out) if out else jnp.zeros((0,))

@@ -67,9 +67,11 @@ def crane_boxes(
 ) -> chex.Array:
     """Boxes (n, 7 parts, 7) of every crane's parts at q (n, 3); load_size (n, 3) = L, W, H.
 
-    ``load_yaw`` (n,) defaults to the slew: the load along the jib.
+    ``load_yaw`` (n,) defaults to the slew: the load along the jib. The hook block and rope turn
+    with the load.
     """
     phi, r, h = q[..., 0], q[..., 1], q[..., 2]
+    hanging_yaw = phi if load_yaw is None else load_yaw  # rope, hook block and load turn together
     bx, by, zj = p.base[..., 0], p.base[..., 1], p.jib_z
     c, s = jnp.cos(phi), jnp.sin(phi)
     depth, jib_w = p.geom("jib_depth"), p.geom("jib_width")
@@ -118,9 +120,17 @@ def crane_boxes(
             ROPE_HALF_WIDTH,
             ROPE_HALF_WIDTH,
             jnp.maximum(0.5 * (rope_top - rope_bottom), 1e-3),
-            phi,
+            hanging_yaw,
         ),
-        _box(xr, yr, z_hook + 0.5 * hook_h, HOOK_HALF_WIDTH, HOOK_HALF_WIDTH, 0.5 * hook_h, phi),
+        _box(
+            xr,
+            yr,
+            z_hook + 0.5 * hook_h,
+            HOOK_HALF_WIDTH,
+            HOOK_HALF_WIDTH,
+            0.5 * hook_h,
+            hanging_yaw,
+        ),
         _box(
             xr,
             yr,
@@ -128,7 +138,7 @@ def crane_boxes(
             0.5 * length,
             0.5 * width,
             0.5 * height,
-            phi if load_yaw is None else load_yaw,
+            hanging_yaw,
         ),
     ]
     return jnp.stack(boxes, -2)

@@ -1,6 +1,6 @@
 """The dual-crane environment (functional JAX MDP) and its Gymnasium and PettingZoo wrappers."""
 
-from liftpath.env.core import DualCraneEnv, make, make_params, safe_tasks
+from liftpath.env.core import DualCraneEnv, make, make_env, safe_tasks
 from liftpath.env.observe import OBS_SIZE
 from liftpath.env.reward import TERMS, RewardConfig
 from liftpath.env.tasks import STAGES, case_study_tasks, concat_pools, random_lift_tasks
@@ -26,7 +26,7 @@ __all__ = [
     "case_study_tasks",
     "concat_pools",
     "make",
-    "make_params",
+    "make_env",
     "parallel_env",
     "random_lift_tasks",
     "safe_tasks",

@@ -29,13 +29,18 @@ from liftpath.env.observe import OBS_SIZE, nearest_direction, observe
 from liftpath.env.reward import RewardConfig, max_step_penalty, reward_terms
 from liftpath.env.types import EnvParams, EnvState, TaskPool, pack_tasks, unpack_task
 from liftpath.site.model import Site
-from liftpath.sweep import capped_clearance, sweep_tables
+from liftpath.sweep import CappedClearance, SweepPlan, capped_clearance, sweep_plan, sweep_tables
 
 
 @dataclass(frozen=True)
 class DualCraneEnv:
-    """The environment's static configuration; everything that varies lives in EnvParams."""
+    """The environment's static configuration; everything that varies lives in EnvParams.
 
+    Build both with ``make`` (or ``make_env`` for a site and a task pool of your own).
+    """
+
+    plan: SweepPlan
+    """checks proven unnecessary when the scene was compiled, and the clearance cap"""
     n_cranes: int = 2
     obs_size: int = OBS_SIZE
 
@@ -48,7 +53,7 @@ class DualCraneEnv:
     def step(
         self, key: chex.PRNGKey, state: EnvState, action: chex.Array, params: EnvParams
     ) -> tuple[chex.Array, EnvState, chex.Array, chex.Array, chex.Array, dict]:
-        obs, new_state, reward, terminated, truncated, info = _step(params, state, action)
+        obs, new_state, reward, terminated, truncated, info = _step(self, params, state, action)
         reset_obs, reset_state = self.reset(key, params)
         over = terminated | truncated
         new_state = jax.tree_util.tree_map(
@@ -61,7 +66,46 @@ class DualCraneEnv:
         self, state: EnvState, action: chex.Array, params: EnvParams
     ) -> tuple[chex.Array, EnvState, chex.Array, chex.Array, chex.Array, dict]:
         """One step without the automatic reset (for evaluation and rollouts to a plan)."""
-        return _step(params, state, action)
+        return _step(self, params, state, action)
+
+    def clearance(self, params: EnvParams, state: EnvState) -> CappedClearance:
+        """The capped scene query for a state (modules resting on trucks or set down included)."""
+        t = _task_fields(state)
+        resting = jnp.where(state.done[:, None], t.module_at_place, t.module_at_pick)
+        return capped_clearance(
+            params.sweep,
+            self.plan,
+            params.cranes,
+            params.rules,
+            state.q,
+            state.loaded,
+            t.present,
+            t.load_size,
+            t.corridors,
+            resting,
+            t.present & ~state.loaded,
+        )
+
+    def observe(self, params: EnvParams, state: EnvState, clr: CappedClearance) -> tuple:
+        """Observations (n, OBS_SIZE) and target errors (n, 3) of a state."""
+        t = _task_fields(state)
+        internal, _ = _internal_per_crane(clr, state.q.shape[0])
+        error = _error(params, state)
+        direction = nearest_direction(clr.nearest_part, clr.nearest_obstacle)
+        obs = observe(
+            params.cranes,
+            state.q,
+            state.v,
+            error,
+            state.loaded,
+            state.done,
+            t.present,
+            clr.external,
+            direction,
+            internal,
+            self.plan.cap,
+        )
+        return jnp.where(t.present[:, None], obs, 0.0), error  # absent cranes see nothing
 
 
 def _task_fields(state: EnvState) -> TaskPool:
@@ -84,25 +128,6 @@ def _initial_state(params: EnvParams, task: chex.Array) -> EnvState:
     )
 
 
-def _clearance(params: EnvParams, state: EnvState) -> object:
-    t = _task_fields(state)
-    resting = jnp.where(state.done[:, None], t.module_at_place, t.module_at_pick)
-    resting_here = t.present & ~state.loaded
-    return capped_clearance(
-        params.sweep,
-        params.cranes,
-        params.rules,
-        state.q,
-        state.loaded,
-        t.present,
-        t.load_size,
-        t.corridors,
-        resting,
-        resting_here,
-        params.clearance_cap,
-    )
-
-
 def _error(params: EnvParams, state: EnvState) -> chex.Array:
     t = _task_fields(state)
     target = jnp.where(state.loaded[:, None], t.place_q, t.pick_q)
@@ -116,29 +141,7 @@ def _internal_per_crane(clr: object, n: int) -> tuple[chex.Array, chex.Array]:
     return jnp.repeat(clr.internal, 2), jnp.repeat(~clr.internal_ok, 2)
 
 
-def _observe(params: EnvParams, state: EnvState, clr: object) -> tuple[chex.Array, chex.Array]:
-    t = _task_fields(state)
-    n = state.q.shape[0]
-    internal, _ = _internal_per_crane(clr, n)
-    error = _error(params, state)
-    direction = nearest_direction(clr.nearest_part, clr.nearest_obstacle)
-    obs = observe(
-        params.cranes,
-        state.q,
-        state.v,
-        error,
-        state.loaded,
-        state.done,
-        t.present,
-        clr.external,
-        direction,
-        internal,
-        params.clearance_cap,
-    )
-    return jnp.where(t.present[:, None], obs, 0.0), error  # absent cranes see nothing
-
-
-def _step(params: EnvParams, state: EnvState, action: chex.Array) -> tuple:
+def _step(env: DualCraneEnv, params: EnvParams, state: EnvState, action: chex.Array) -> tuple:
     t = _task_fields(state)
     n = state.q.shape[0]
     action = jnp.where(t.active[:, None], jnp.clip(action, -1.0, 1.0), 0.0)
@@ -155,8 +158,8 @@ def _step(params: EnvParams, state: EnvState, action: chex.Array) -> tuple:
     v = jnp.where((attached | released)[:, None], 0.0, v)  # hooking on and off happen at rest
     moved = state.replace(q=q, v=v, loaded=loaded, done=done, t=state.t + 1)
 
-    clr = _clearance(params, moved)
-    obs, error = _observe(params, moved, clr)
+    clr = env.clearance(params, moved)
+    obs, error = env.observe(params, moved, clr)
     internal, internal_hit = _internal_per_crane(clr, n)
     external_hit = t.present & ~clr.external_ok
     internal_hit = internal_hit & t.present
@@ -199,35 +202,37 @@ def _step(params: EnvParams, state: EnvState, action: chex.Array) -> tuple:
     return obs, moved, reward, terminated, truncated, info
 
 
-def make_params(
+def make_env(
     site: Site,
     tasks: TaskPool,
     reward: RewardConfig | None = None,
     dt: float = 0.5,
     max_steps: int = 500,
     clearance_cap: float = 5.0,
-) -> EnvParams:
-    """Compile a site and a task pool into environment parameters."""
+) -> tuple[DualCraneEnv, EnvParams]:
+    """Compile a site and a task pool: sweep tables, the proofs of what to skip, parameters."""
     reward = reward or RewardConfig()
-    largest = np.max(np.asarray(tasks.load_size).reshape(-1, 3), 0)
-    sweep = sweep_tables(
-        site.cranes, site.obstacles, tuple(float(x) for x in largest), cap=clearance_cap
+    largest = tuple(float(x) for x in np.max(np.asarray(tasks.load_size).reshape(-1, 3), 0))
+    modules = np.concatenate([np.asarray(tasks.module_at_pick), np.asarray(tasks.module_at_place)])
+    env = DualCraneEnv(
+        plan=sweep_plan(site.cranes, largest, modules.reshape(-1, 7), clearance_cap),
+        n_cranes=len(site.cranes),
     )
     r_err = max(c.trolley_range[1] - c.trolley_range[0] for c in site.cranes)
     h_err = max(c.hook_range[1] - c.hook_range[0] for c in site.cranes)
-    rules = site.rules
+    r = site.rules
     params = EnvParams(
         cranes=crane_params(site.cranes),
-        sweep=sweep,
+        sweep=sweep_tables(site.cranes, site.obstacles, largest, cap=clearance_cap),
         tasks=tasks,
         task_table=pack_tasks(tasks),
         rules=jnp.array(
             [
-                rules.min_clearance_m,
-                rules.min_crane_separation_m,
-                rules.corridor_radius_m,
-                rules.corridor_height_m,
-                rules.corridor_clearance_m,
+                r.min_clearance_m,
+                r.min_crane_separation_m,
+                r.corridor_radius_m,
+                r.corridor_height_m,
+                r.corridor_clearance_m,
             ],
             jnp.float32,
         ),
@@ -235,18 +240,15 @@ def make_params(
         step_penalty=float(max_step_penalty(reward, r_err, h_err)),
         dt=dt,
         max_steps=max_steps,
-        clearance_cap=clearance_cap,
     )
-    tasks = tasks.replace(start_obs=_start_observations(params))
-    return params.replace(tasks=tasks, task_table=pack_tasks(tasks))
 
-
-def _start_observations(params: EnvParams) -> chex.Array:
-    def first(task: chex.Array) -> chex.Array:
+    def first_observation(task: chex.Array) -> chex.Array:
         state = _initial_state(params, task)
-        return _observe(params, state, _clearance(params, state))[0]
+        return env.observe(params, state, env.clearance(params, state))[0]
 
-    return jax.jit(jax.vmap(first))(jnp.arange(params.task_table.shape[0]))
+    start_obs = jax.jit(jax.vmap(first_observation))(jnp.arange(params.task_table.shape[0]))
+    tasks = tasks.replace(start_obs=start_obs)
+    return env, params.replace(tasks=tasks, task_table=pack_tasks(tasks))
 
 
 def safe_tasks(site: Site, tasks: TaskPool, margin: float = 1.0) -> np.ndarray:
@@ -255,20 +257,20 @@ def safe_tasks(site: Site, tasks: TaskPool, margin: float = 1.0) -> np.ndarray:
     Each start is checked unloaded; then each moving crane at its pick and place configurations,
     loaded, against the others at their starts, with ``margin`` metres to spare between cranes.
     """
-    params = make_params(site, tasks)
+    env, params = make_env(site, tasks)
     separation = site.rules.min_crane_separation_m + margin
 
     def safe(task: chex.Array) -> chex.Array:
         state = _initial_state(params, task)
         t = _task_fields(state)
-        start = _clearance(params, state)
+        start = env.clearance(params, state)
         ok = jnp.all(start.external_ok | ~t.present) & jnp.all(start.internal_ok)
         for k in range(state.q.shape[0]):
             for target in (t.pick_q, t.place_q):
                 at = state.replace(
                     q=state.q.at[k].set(target[k]), loaded=state.loaded.at[k].set(True)
                 )
-                room = jnp.all(_clearance(params, at).internal >= separation)
+                room = jnp.all(env.clearance(params, at).internal >= separation)
                 ok &= room | ~t.active[k]
         return ok
 
@@ -288,7 +290,7 @@ def make(
 
     ``site``: a Site, a site file, or None for the case study. ``tasks``: "random" (random lifts
     of the site's modules, the default), "casestudy" (its current lifts), or a TaskPool.
-    Other keywords (``reward``, ``dt``, ``max_steps``, ``clearance_cap``) go to make_params.
+    Other keywords (``reward``, ``dt``, ``max_steps``, ``clearance_cap``) go to make_env.
     """
     from liftpath.env.tasks import case_study_tasks, random_lift_tasks
     from liftpath.errors import LiftpathError
@@ -303,7 +305,7 @@ def make(
             tasks = case_study_tasks(site, stage)
         else:
             raise LiftpathError(f"tasks: unknown generator {tasks!r} (random or casestudy)")
-    return DualCraneEnv(n_cranes=len(site.cranes)), make_params(site, tasks, **kwargs)
+    return make_env(site, tasks, **kwargs)
 
 
 def _resolve_site(site: Site | str | None) -> Site:

@@ -52,7 +52,7 @@ class TowerCraneEnv(gymnasium.Env):
     ``max_steps`` control steps (default 500, 250 s of crane time).
     ## Arguments
     ``stage`` ("c1" or "c2"), ``site`` (Site, file or None for the case study), ``tasks``
-    ("random" or "casestudy"), ``n_tasks``, ``seed``, and ``make_params`` keywords.
+    ("random" or "casestudy"), ``n_tasks``, ``seed``, and ``make_env`` keywords.
     ## Version History
     v0: first release.
     """

@@ -26,7 +26,7 @@ class TaskPool:
     module_at_place: chex.Array  # (p, n, 7) the module set down, as a box
     active: chex.Array  # (p, n) bool: the crane moves and has a lift
     present: chex.Array  # (p, n) bool: the crane is on site (C1 has one crane only)
-    start_obs: chex.Array | None = None  # (p, n, OBS_SIZE) first observation, set by make_params
+    start_obs: chex.Array | None = None  # (p, n, OBS_SIZE) first observation, set by make_env
 
 
 @chex.dataclass(frozen=True)
@@ -40,7 +40,6 @@ class EnvParams:
     step_penalty: float  # the most any step can cost a crane (see env.reward)
     dt: float = 0.5  # control step [s]
     max_steps: int = 500  # time limit [control steps]
-    clearance_cap: float = 5.0  # clearances are exact below this [m]
 
 
 @chex.dataclass(frozen=True)
