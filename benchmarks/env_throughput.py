@@ -52,12 +52,13 @@ def main() -> None:
         best = max(best, rate)
         lines.append(f"| {batch:,} | {rate:,.0f} |")
         print(lines[-1], flush=True)
-    hanging = params.sweep.hanging.shape[-1]
+    k_load, k_hook = params.sweep.load.shape[-1], params.sweep.hook.shape[-1]
     lines += [
         "",
         f"Best: {best:,.0f} steps/s. Stage C3, case study ({params.sweep.obstacles.shape[0] - 1} "
-        f"obstacles; each hanging part is measured against at most {hanging} of them, the lists "
-        f"of its slew sector and trolley band), random actions, {STEPS}-step jitted scans.",
+        f"obstacles; the load is measured against the {k_load} and the hook and rope against the "
+        f"{k_hook} that its slew sector and trolley band can come within 5 m of), random actions, "
+        f"{STEPS}-step jitted scans.",
     ]
     if not quick:
         record("Environment throughput", lines)
