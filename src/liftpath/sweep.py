@@ -367,40 +367,45 @@ def capped_clearance(
             )
         )
 
-    # PER PART: the nearest of every check, by one reduction that keeps value and column
-    best = {
-        p: (jnp.full((n,), FAR), jnp.full((n,), -1, jnp.int32), parts[:, MAST]) for p in range(1, 7)
-    }
-    for check in checks:
-        part_ids, ids, boxes = check[:3]
+    # SLOTS: one per (check, part), each with its least distance and that obstacle's column
+    least, cols, slot_part, slot_check = [], [], [], []
+    for c, (part_ids, _, boxes, *here) in enumerate(checks):
         d = _dist(parts[:, jnp.array(part_ids), None], boxes[:, None])  # (n, parts, k)
-        valid = exists[:, jnp.array(part_ids), None]
-        if len(check) == 4:
-            valid &= check[3][:, None, :]
-        least, col = min_and_index(jnp.where(valid, d, FAR))
-        for j, p in enumerate(part_ids):
-            closer = least[:, j] < best[p][0]
-            best[p] = (
-                jnp.where(closer, least[:, j], best[p][0]),
-                jnp.where(closer, _take(ids, col[:, j]), best[p][1]),
-                jnp.where(closer[:, None], _take(boxes, col[:, j]), best[p][2]),
-            )
-    part_dist = jnp.stack([jnp.full((n,), FAR)] + [best[p][0] for p in range(1, 7)], 1)
-    least, part = min_and_index(part_dist)
-    part_id = jnp.stack([jnp.full((n,), -1, jnp.int32)] + [best[p][1] for p in range(1, 7)], 1)
-    part_box = jnp.stack([parts[:, MAST]] + [best[p][2] for p in range(1, 7)], 1)
+        valid = exists[:, jnp.array(part_ids), None] & (here[0][:, None, :] if here else True)
+        m, col = min_and_index(jnp.where(valid, d, FAR))
+        least.append(m)
+        cols.append(col)
+        slot_part += part_ids
+        slot_check += [c] * len(part_ids)
+    least, cols = jnp.concatenate(least, 1), jnp.concatenate(cols, 1)  # (n, slots)
+    nearest, slot = min_and_index(least)
+    col = _take(cols, slot)
+    which = jnp.array(slot_check)[slot]
+    ident, box = jnp.full((n,), -1, jnp.int32), parts[:, MAST]
+    for c, (_, ids, boxes, *_) in enumerate(checks):
+        ident = jnp.where(which == c, _take(ids, col), ident)
+        box = jnp.where((which == c)[:, None], _take(boxes, col), box)
+    slot_part = np.array(slot_part)
+    part_dist = jnp.stack(
+        [
+            jnp.min(least[:, slot_part == p], -1) if p in slot_part else jnp.full((n,), FAR)
+            for p in range(len(PART_NAMES))
+        ],
+        1,
+    )
+    part = jnp.array(slot_part)[slot]
 
     # RULES: the load alone may be exempt, inside its approach corridor
     exempt = jnp.any(inside, -1) & loaded
     required = jnp.where((jnp.arange(7) == LOAD)[None] & exempt[:, None], rules[4], rules[0])
     internal = _internal(parts, exists, plan, n)
     return CappedClearance(
-        external=jnp.minimum(least, plan.cap),
-        external_id=_take(part_id, part),
+        external=jnp.minimum(nearest, plan.cap),
+        external_id=ident,
         external_part=part,
         external_ok=jnp.all(part_dist >= required - ROUNDING, -1),
         nearest_part=_take(parts, part),
-        nearest_obstacle=_take(part_box, part),
+        nearest_obstacle=box,
         internal=jnp.minimum(internal, plan.cap),
         internal_ok=internal >= rules[1] - ROUNDING,
     )
