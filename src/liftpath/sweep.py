@@ -45,6 +45,8 @@ from liftpath.site.model import Crane, Obstacle
 FAR = 1.0e6
 UPPER_PARTS = (1, 2, 3)
 """jib, counter-jib and trolley: the parts whose height never changes"""
+NOTHING_NEAR = -1000
+"""``external_id`` where nothing is within the cap"""
 DUMMY_DISTANCE = 1.0e5
 """where padding entries of the lists stand: far from everything"""
 
@@ -269,7 +271,7 @@ def cell(tables: SweepTables, q: chex.Array) -> tuple[chex.Array, chex.Array]:
 @chex.dataclass(frozen=True)
 class CappedClearance:
     external: chex.Array  # (n,) least distance to the environment, at most the cap [m]
-    external_id: chex.Array  # (n,) obstacle index; -1 own mast; -2 - k module resting for crane k
+    external_id: chex.Array  # (n,) obstacle; -1 own mast; -2 - k crane k's module; NOTHING_NEAR
     external_part: chex.Array  # (n,) PART_NAMES index of the closest part
     external_ok: chex.Array  # (n,) bool: every part keeps its required clearance
     nearest_part: chex.Array  # (n, 8) components of the closest part
@@ -401,7 +403,7 @@ def capped_clearance(
     internal = _internal(parts, exists, plan, n)
     return CappedClearance(
         external=jnp.minimum(nearest, plan.cap),
-        external_id=ident,
+        external_id=jnp.where(nearest < plan.cap, ident, NOTHING_NEAR),
         external_part=part,
         external_ok=jnp.all(part_dist >= required - ROUNDING, -1),
         nearest_part=_take(parts, part),
