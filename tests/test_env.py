@@ -293,3 +293,14 @@ def test_gymnasium_refuses_stage_c3_with_a_pointer_to_pettingzoo():
 
     with pytest.raises(LiftpathError, match="parallel_env"):
         TowerCraneEnv(stage="c3")
+
+
+def test_the_direction_to_the_nearest_obstacle_points_at_it():
+    from liftpath.env.observe import nearest_direction
+
+    part = jnp.array([[0.0, 0, 0, 1, 1, 1, 1, 0], [0.0, 0, 0, 1, 1, 1, 1, 0]])
+    obstacle = jnp.array([[5.0, 0, 0, 1, 1, 1, 1, 0], [4.0, 4.0, 10.0, 1, 1, 1, 1, 0]])
+    direction = np.asarray(nearest_direction(part, obstacle))
+    np.testing.assert_allclose(direction[0], [1, 0, 0], atol=1e-3)
+    gap = np.array([2.0, 2.0, 8.0])  # corner to corner
+    np.testing.assert_allclose(direction[1], gap / np.linalg.norm(gap), atol=1e-2)

@@ -31,7 +31,6 @@ The target is the pick-up point until the module is attached, then the set-down 
 from __future__ import annotations
 
 import chex
-import jax
 import jax.numpy as jnp
 
 from liftpath.crane.params import CraneParams
@@ -41,18 +40,23 @@ OBS_SIZE = 28
 SITE_SCALE = 100.0
 
 
+STEP = 0.01
+"""[m] the finite-difference step of ``nearest_direction``"""
+
+
 def nearest_direction(part: chex.Array, obstacle: chex.Array) -> chex.Array:
     """Unit vectors (n, 3) from each crane's closest part toward its nearest obstacle.
 
-    The gradient of the exact distance with respect to the part's centre points away from the
-    obstacle; its negative is the direction in which the clearance shrinks fastest.
+    The direction in which moving the part shrinks the exact distance fastest: minus the
+    distance's gradient with respect to the part's centre, by forward differences over 1 cm (the
+    distance is 1-Lipschitz and smooth almost everywhere; ``jax.grad`` of the same expression is
+    three times slower inside a vmapped step).
     """
-
-    def distance(centre: chex.Array, p: chex.Array, o: chex.Array) -> chex.Array:
-        a = (*centre, *(p[i] for i in range(3, 8)))
-        return distance_components(a, tuple(o[i] for i in range(8)))
-
-    grad = jax.vmap(jax.grad(distance))(part[:, :3], part, obstacle)
+    moved = part[:, None, :] + jnp.concatenate([jnp.zeros((1, 8)), STEP * jnp.eye(3, 8)])[None]
+    d = distance_components(
+        tuple(moved[..., i] for i in range(8)), tuple(obstacle[:, None, i] for i in range(8))
+    )  # (n, 4): at the part and moved 1 cm along x, y, z
+    grad = (d[:, 1:] - d[:, :1]) / STEP
     norm = jnp.linalg.norm(grad, axis=-1, keepdims=True)
     return -grad / jnp.maximum(norm, 1e-6)
 
