@@ -3,6 +3,7 @@
 from liftpath.env.core import DualCraneEnv, make, make_env, safe_tasks
 from liftpath.env.observe import OBS_SIZE
 from liftpath.env.reward import TERMS, RewardConfig
+from liftpath.env.sites import random_site, random_sites
 from liftpath.env.tasks import STAGES, case_study_tasks, concat_pools, random_lift_tasks
 from liftpath.env.types import EnvParams, EnvState, TaskPool
 
@@ -29,5 +30,7 @@ __all__ = [
     "make_env",
     "parallel_env",
     "random_lift_tasks",
+    "random_site",
+    "random_sites",
     "safe_tasks",
 ]

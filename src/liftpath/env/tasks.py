@@ -6,8 +6,8 @@ no task is built or checked inside a step. Three generators:
 - ``case_study_tasks``: the site's current lifts (in the case study, module 9578 with TC1 and
   module 30330 with TC2) from the cranes' start configurations.
 - ``random_lift_tasks``: random modules of the site's lifts, random start configurations.
-- ``random_sites`` (in ``liftpath.env.sites``): random buildings and crane layouts, for
-  policies that must generalise beyond one site.
+- ``random_site(seed)`` (in ``liftpath.env.sites``): random buildings and crane layouts, for
+  policies that must generalise beyond one site; compile each with ``make(site=...)``.
 
 Stages: C1 one crane (the other is not on site), C2 one crane moving beside the other parked
 where it blocks part of the learner's workspace, C3 both cranes moving, each with its own lift.
