@@ -91,7 +91,10 @@ BAD_FILES = [
     (lambda d: d.pop("dt_s"), r"dt_s: missing"),
     (lambda d: d.update(format="liftpath-plan/9"), r"format: unknown format version"),
     (lambda d: d["cranes"][0]["q"].update(slew_deg="fast"), r"cranes\[0\]\.q\.slew_deg: must be"),
-    (lambda d: d["cranes"][1]["action"]["hoist"].__setitem__(5, 1.5), r"hoist\[5\]: must be in"),
+    (
+        lambda d: d["cranes"][1]["action"]["hoist"].__setitem__(5, 1.5),
+        r"hoist\[5\]: must be <= 1 \(got 1.5\)",
+    ),
     (lambda d: d["cranes"][0]["q"]["hook_m"].pop(), r"cranes\[0\]\.q\.hook_m: \d+ values for"),
     (lambda d: d["cranes"][0]["t_s"].__setitem__(2, 0.0), r"cranes\[0\]\.t_s\[2\]: time stamps"),
     (lambda d: d["cranes"][0]["events"][0].update(kind="drop"), r"kind: must be one of pick"),
@@ -119,7 +122,7 @@ def test_a_bad_plan_file_gives_one_line_naming_the_file_and_the_field(
     [
         ("{not json", r"not valid JSON: .* line 1 column 2"),
         ('{"format": NaN}', r"not a finite number: NaN"),
-        ("[1, 2]", r"top level must be a JSON object"),
+        ("[1, 2]", r"not a liftpath plan: the top level must be a mapping"),
     ],
 )
 def test_a_file_that_is_not_a_plan_gives_one_line(tmp_path, text, message):

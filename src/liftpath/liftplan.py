@@ -47,8 +47,8 @@ from liftpath.crane.parts import PART_NAMES
 from liftpath.errors import LiftpathError
 from liftpath.files import atomic_write
 from liftpath.scene import Scene, clearance, crane_pairs
-from liftpath.site.io import field_path
 from liftpath.site.model import Site
+from liftpath.validation import check_format, check_schema, read_text
 
 FORMAT = "liftpath-plan/1"
 EVENT_KINDS = ("pick", "release")
@@ -327,24 +327,6 @@ def timeline_to_dict(tl: ClearanceTimeline) -> dict:
     }
 
 
-def _schema_message(error: jsonschema.ValidationError) -> str:
-    where = field_path(list(error.absolute_path))
-    v, value = error.validator, error.instance
-    if v == "required":
-        missing = [r for r in error.validator_value if r not in value]
-        return f"{field_path([*error.absolute_path, missing[0]])}: missing"
-    if v == "additionalProperties":
-        extra = sorted(set(value) - set(error.schema.get("properties", {})))
-        return f"{field_path([*error.absolute_path, extra[0]])}: unknown field"
-    if v == "type":
-        return f"{where}: must be {error.validator_value} (got {json.dumps(value)[:40]})"
-    if v in ("minimum", "maximum"):
-        return f"{where}: must be in [-1, 1] (got {value})"
-    if v == "enum":
-        return f"{where}: must be one of {', '.join(map(str, error.validator_value))}"
-    return f"{where}: {error.message[:120]}"
-
-
 def _check_track(c: dict, k: int) -> None:
     where = f"cranes[{k}]"
     n = len(c["t_s"])
@@ -391,18 +373,8 @@ def _check_timeline(data: dict, crane_ids: list[str]) -> None:
 
 def plan_from_dict(data: Any) -> LiftPlan:
     """Validate file data and convert it to an SI ``LiftPlan``."""
-    if not isinstance(data, dict):
-        raise LiftpathError("not a liftpath plan: the top level must be a JSON object")
-    if data.get("format") != FORMAT:
-        got = data.get("format")
-        raise LiftpathError(
-            f"format: unknown format version {got!r} (expected {FORMAT!r})"
-            if got is not None
-            else f"format: missing (expected {FORMAT!r})"
-        )
-    error = jsonschema.exceptions.best_match(_VALIDATOR.iter_errors(data))
-    if error is not None:
-        raise LiftpathError(_schema_message(error))
+    check_format(data, FORMAT, LiftpathError, "plan")
+    check_schema(data, _VALIDATOR)
     ids = [c["id"] for c in data["cranes"]]
     if len(set(ids)) != len(ids):
         raise LiftpathError(f"cranes: crane ids must be unique (got {', '.join(ids)})")
@@ -469,10 +441,7 @@ def save_plan(plan: LiftPlan, path: str | Path) -> Path:
 def load_plan(path: str | Path) -> LiftPlan:
     """Read and validate a plan file; ``LiftpathError`` names the file and the field."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as e:
-        raise LiftpathError(f"{path}: cannot read: {getattr(e, 'strerror', None) or e}") from None
+    text = read_text(path)
     try:
         data = json.loads(text, parse_constant=_refuse_constant)
     except json.JSONDecodeError as e:

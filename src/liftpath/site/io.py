@@ -20,20 +20,13 @@ from liftpath.files import atomic_write
 from liftpath.site.model import Crane, CraneGeometry, Module, Obstacle, Pose, Rules, Site
 from liftpath.site.schema import FORMAT, SITE_SCHEMA
 from liftpath.site.validate import validate_site
+from liftpath.validation import check_format, check_schema, field_path, read_text
 
 RPM = 2 * math.pi / 60
 M_MIN = 1 / 60
 TONNE = 1000.0
 
 _VALIDATOR = jsonschema.Draft202012Validator(SITE_SCHEMA)
-
-
-def field_path(parts: list[Any] | tuple[Any, ...]) -> str:
-    """``["cranes", 0, "base"]`` -> ``cranes[0].base``."""
-    out = ""
-    for p in parts:
-        out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else str(p))
-    return out or "(top level)"
 
 
 def parse_text(text: str, suffix: str) -> Any:
@@ -76,41 +69,11 @@ def _check_finite(data: Any, path: tuple[Any, ...] = ()) -> None:
             _check_finite(v, (*path, i))
 
 
-def _schema_message(error: jsonschema.ValidationError) -> str:
-    where = field_path(list(error.absolute_path))
-    v, value = error.validator, error.instance
-    if v == "required":
-        missing = [r for r in error.validator_value if r not in value]
-        return f"{field_path([*error.absolute_path, missing[0]])}: missing"
-    if v == "exclusiveMinimum":
-        return f"{where}: must be > {error.validator_value} (got {value})"
-    if v == "minimum":
-        return f"{where}: must be >= {error.validator_value} (got {value})"
-    if v == "additionalProperties":
-        extra = sorted(set(value) - set(error.schema.get("properties", {})))
-        return f"{field_path([*error.absolute_path, extra[0]])}: unknown field"
-    if v == "type":
-        return f"{where}: must be {error.validator_value} (got {json.dumps(value)[:40]})"
-    if v in ("minItems", "maxItems"):
-        return f"{where}: wrong number of items ({len(value)}): {error.message.split(' is ')[-1]}"
-    return f"{where}: {error.message}"
-
-
 def site_from_dict(data: Any) -> Site:
     """Validate file data (schema, then physics) and convert it to an SI ``Site``."""
-    if not isinstance(data, dict):
-        raise SiteError("not a liftpath site: the top level must be a mapping")
-    if data.get("format") != FORMAT:
-        got = data.get("format")
-        raise SiteError(
-            f"format: unknown format version {got!r} (expected {FORMAT!r})"
-            if got is not None
-            else f"format: missing (expected {FORMAT!r})"
-        )
+    check_format(data, FORMAT, SiteError, "site")
     _check_finite(data)
-    error = jsonschema.exceptions.best_match(_VALIDATOR.iter_errors(data))
-    if error is not None:
-        raise SiteError(_schema_message(error))
+    check_schema(data, _VALIDATOR, SiteError)
     site = _to_site(data)
     validate_site(site)
     return site
@@ -119,10 +82,7 @@ def site_from_dict(data: Any) -> Site:
 def load_site(path: str | Path) -> Site:
     """Read and validate a site file; ``SiteError`` names the file and the field on bad input."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as e:
-        raise SiteError(f"{path}: cannot read: {getattr(e, 'strerror', None) or e}") from None
+    text = read_text(path, SiteError)
     try:
         return site_from_dict(parse_text(text, path.suffix.lower()))
     except SiteError as e:
