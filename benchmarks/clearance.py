@@ -17,6 +17,7 @@ import numpy as np
 from liftpath.geometry.kernels import box_distance
 from liftpath.scene import Scene, clearance
 from liftpath.site.casestudy import case_study
+from liftpath.sweep import capped_clearance, sweep_plan, sweep_tables
 from record import median_seconds, record
 
 
@@ -49,9 +50,46 @@ def scene_queries_per_second(scene: Scene, batch: int) -> float:
     return batch / median_seconds(run)
 
 
+def capped_queries_per_second(site: object, scene: Scene, batch: int) -> float:
+    """The environment's query: the same scene through the sweep tables, exact below 5 m."""
+    arrays = scene.arrays
+    tables = sweep_tables(site.cranes, site.obstacles, (8.0, 3.6, 3.0))
+    plan = sweep_plan(site.cranes, (8.0, 3.6, 3.0), np.zeros((1, 7)))
+    far = jnp.array([[1e5, 1e5, 1e5, 0.1, 0.1, 0.1, 0.0]] * 2)
+    present, nowhere = jnp.ones(2, bool), jnp.zeros(2, bool)
+
+    def one(q: jax.Array, loaded: jax.Array) -> object:
+        return capped_clearance(
+            tables,
+            plan,
+            arrays.cranes,
+            arrays.rules,
+            q,
+            loaded,
+            present,
+            arrays.load_size,
+            arrays.corridors,
+            far,
+            nowhere,
+        )
+
+    rng = np.random.default_rng(1)
+    lo, hi = np.array([-np.pi, 3.0, 4.0]), np.array([np.pi, 40.0, 30.0])
+    q = jnp.asarray(rng.uniform(lo, hi, (batch, 2, 3)), jnp.float32)
+    loaded = jnp.asarray(rng.random((batch, 2)) < 0.5)
+    query = jax.jit(jax.vmap(one))
+
+    def run() -> None:
+        jax.block_until_ready(query(q, loaded))
+
+    run()
+    return batch / median_seconds(run)
+
+
 def main() -> None:
     quick = "--quick" in sys.argv
-    scene = Scene.from_site(case_study())
+    site = case_study()
+    scene = Scene.from_site(site)
     n_obstacles = len(scene.obstacle_ids)
     lines = ["| measure | batch | per second |", "|---|---:|---:|"]
     for n in (10_000,) if quick else (10_000, 1_000_000):
@@ -62,6 +100,12 @@ def main() -> None:
         rate = scene_queries_per_second(scene, batch)
         label = f"case-study scene queries (2 cranes, {n_obstacles} obstacles)"
         lines.append(f"| {label} | {batch:,} | {rate:,.0f} |")
+        print(lines[-1], flush=True)
+        capped = capped_queries_per_second(site, scene, batch)
+        lines.append(
+            f"| the same through the sweep tables (exact below 5 m) | {batch:,} | "
+            f"{capped:,.0f} ({capped / rate:.1f}x) |"
+        )
         print(lines[-1], flush=True)
     pairs = 2 * 6 * n_obstacles + 2 * 3 + 49
     lines += [
