@@ -1,0 +1,93 @@
+"""Render a report in memory, then write it: the PNGs and ``summary.json`` first, each atomically,
+and ``index.html`` last, so that a folder with an index holds a whole report."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+from liftpath.errors import LiftpathError
+from liftpath.files import atomic_write
+from liftpath.liftplan import LiftPlan, check_plan_fits_site, clearance_timeline, scene_for_plan
+from liftpath.report.html import FigureSpec, report_page
+from liftpath.report.metrics import Summary, corridor_timeline, summarize
+from liftpath.site.model import Site
+
+FIGURES = (
+    FigureSpec(
+        "paths.png",
+        "Lifting paths (Figure 11)",
+        "The hook path of each crane in 3D and in plan: strong from pick to set-down, dashed while "
+        "the hook is empty. Triangles mark the hook at each module's pick point, squares at its "
+        "place point, circles the hook at the start; thick vertical lines are the masts and the "
+        "dotted circles the jib reach. Buildings, core, installed modules and trucks are drawn as "
+        "translucent boxes.",
+    ),
+    FigureSpec(
+        "configuration.png",
+        "Configuration over time (Figure 12)",
+        "Slew angle (counter-clockwise from east, unwrapped), trolley radius and hook depth below "
+        "the jib (drawn downwards) of each crane. Dashed vertical lines: pick; dash-dotted: "
+        "set-down.",
+    ),
+    FigureSpec(
+        "actions.png",
+        "Action outputs over time (Figure 13)",
+        "The commands A_J (slew), A_T (trolley) and A_H (hoist, positive lowers the hook) of each "
+        "crane, as fractions of each drive's top speed in [-1, 1], each held over its time step.",
+    ),
+    FigureSpec(
+        "clearance.png",
+        "Clearances over time",
+        "External clearance of each crane (its load, hook, rope, trolley and jibs against the site "
+        "and its own mast) against the 0.6 m rule, strong from pick to set-down; green bands mark "
+        "where the load hangs inside its pick or set-down corridor, where it may meet its "
+        "neighbours. Below, the internal clearance between the two cranes against the 2 m rule. "
+        "The least value of each lift is labelled with the parts that come closest.",
+    ),
+)
+
+
+@dataclass(frozen=True)
+class Report:
+    """A rendered report: file name -> bytes, the summary, and the page."""
+
+    files: dict[str, bytes]
+    summary: Summary
+
+
+def build_report(site: Site, plan: LiftPlan, source: str = "") -> Report:
+    """Check the plan against the site, re-check its clearances, compute the summary and render
+    every figure and the page, all in memory."""
+    from liftpath.report import plots
+
+    check_plan_fits_site(site, plan)
+    scene = scene_for_plan(site, plan)
+    timeline = clearance_timeline(scene, plan)
+    summary = summarize(site, plan, timeline)
+    corridor = corridor_timeline(scene, plan, timeline.t)
+    figures = {
+        "paths.png": plots.paths_figure(site, plan),
+        "configuration.png": plots.configuration_figure(site, plan),
+        "actions.png": plots.actions_figure(site, plan),
+        "clearance.png": plots.clearance_figure(site, plan, timeline, corridor),
+    }
+    images = {name: plots.png(fig) for name, fig in figures.items()}
+    page = report_page(summary, [(spec, images[spec.file]) for spec in FIGURES], source)
+    files = dict(images)
+    files["summary.json"] = (json.dumps(summary.to_dict(), indent=2) + "\n").encode()
+    files["index.html"] = page.encode()
+    return Report(files=files, summary=summary)
+
+
+def write_report(report: Report, folder: str | Path) -> Path:
+    """Write the report's files into ``folder``, each atomically, ``index.html`` last."""
+    folder = Path(folder)
+    order = sorted(report.files, key=lambda name: name == "index.html")
+    try:
+        for name in order:
+            atomic_write(folder / name, report.files[name])
+    except OSError as e:
+        raise LiftpathError(f"{folder}: cannot write the report: {e.strerror or e}") from None
+    return folder / "index.html"

@@ -1,0 +1,262 @@
+"""The report's numbers: per crane duration, lower bound, path length, energy and clearances.
+
+Definitions (every one is computed from the plan as written, at its own time stamps):
+
+- **duration** [s]: from the crane's first time stamp to its set-down (its last ``release``
+  event); a crane that sets nothing down counts to its last time stamp.
+- **lower bound** [s]: ``_lower_bound_time``, the time-optimal lift with no obstacles: each axis
+  at its speed and acceleration limits on a trapezoidal profile, the three axes in parallel,
+  start -> pick, then pick -> place. **ratio** = duration / lower bound (1 is unbeatable).
+- **hook path** [m]: the summed straight distances between the hook points of successive time
+  stamps, over the whole track; **loaded path** [m]: the same from pick to set-down.
+- **control effort** [s]: Σ over time steps and axes of action² · Δt, the action being the
+  fraction of each drive's top speed commanded over the step (the last stamp drives nothing). A
+  proxy for the energy the drives spend: one axis at full speed for 10 s costs 10 s.
+- **hoist work** [MJ]: m g Σ max(0, Δz) over the steps the module hangs from the hook, the
+  potential energy the hoist puts into the load, counting every rise and crediting no descent.
+- **clearances** [m]: from the clearance engine (``clearance_timeline``): the least external
+  clearance of the crane and the least internal clearance of any pair it belongs to, from pick to
+  set-down; the **verdicts** say whether each rule holds at every time stamp of the whole plan
+  (the set-down corridor exemption applied, as the engine applies it).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from liftpath.crane.kinematics import forward_kinematics, hook_point_for, inverse_kinematics
+from liftpath.liftplan import ClearanceTimeline, CraneTrack, LiftPlan, sample_track
+from liftpath.scene import Scene
+from liftpath.site.model import Crane, Site
+
+G = 9.80665
+"""standard gravity [m/s²]"""
+
+
+def _axis_time(distance: float, v_max: float, a_max: float) -> float:
+    """Least time [s] to move ``distance`` from rest to rest at ``v_max``, ``a_max``."""
+    d = abs(distance)
+    if d <= v_max * v_max / a_max:  # triangle: never reaches top speed
+        return 2.0 * math.sqrt(d / a_max)
+    return d / v_max + v_max / a_max  # trapezoid: accelerate, cruise, decelerate
+
+
+def _move_time(crane: Crane, q0: np.ndarray, q1: np.ndarray) -> float:
+    dq = np.asarray(q1, float) - np.asarray(q0, float)
+    dq[0] = (dq[0] + math.pi) % (2 * math.pi) - math.pi  # slew the short way round
+    return max(
+        _axis_time(float(d), v, a)
+        for d, v, a in zip(dq, crane.max_speed, crane.max_accel, strict=True)
+    )
+
+
+def _lower_bound_time(
+    crane: Crane, q_start: np.ndarray, q_pick: np.ndarray, q_place: np.ndarray
+) -> float:
+    """Time-optimal lower bound of a lift [s]: start -> pick, then pick -> place, each move as
+    fast as the slowest of its three axes allows (axes in parallel, each on a trapezoidal
+    velocity profile at the crane's speed and acceleration limits, from rest to rest, slew the
+    short way round), with no obstacles and no stop other than at the pick.
+
+    A stand-in with the semantics of ``liftpath.plan.timing.lower_bound_time``, to be replaced
+    by it.
+    """
+    return _move_time(crane, q_start, q_pick) + _move_time(crane, q_pick, q_place)
+
+
+def lift_configurations(site: Site, track: CraneTrack) -> tuple[np.ndarray, np.ndarray] | None:
+    """The crane's configurations (3,) at its module's pick and place points, or None."""
+    if track.module is None:
+        return None
+    crane, module = site.crane(track.crane), site.module(track.module)
+    return (
+        inverse_kinematics(crane, hook_point_for(crane, module, module.pick)),
+        inverse_kinematics(crane, hook_point_for(crane, module, module.place)),
+    )
+
+
+def hook_points(crane: Crane, track: CraneTrack) -> np.ndarray:
+    """The hook point (T, 3) at every time stamp of a track."""
+    return np.array([forward_kinematics(crane, tuple(q)) for q in track.q])
+
+
+def lift_span(track: CraneTrack) -> tuple[float, float] | None:
+    """(pick, set-down) times [s] of a track, or None where it lifts nothing."""
+    picks = [e.t for e in track.events if e.kind == "pick"]
+    releases = [e.t for e in track.events if e.kind == "release"]
+    if not picks:
+        return None
+    return picks[0], releases[-1] if releases else float(track.t[-1])
+
+
+@dataclass(frozen=True)
+class CraneSummary:
+    """One crane's row of the summary table (plain values, JSON-ready)."""
+
+    crane: str
+    module: str | None
+    duration_s: float
+    """first time stamp to set-down"""
+    lower_bound_s: float | None
+    ratio: float | None
+    """duration / lower bound"""
+    path_m: float
+    """hook path over the whole track"""
+    loaded_path_m: float
+    """hook path from pick to set-down"""
+    control_effort_s: float
+    hoist_work_mj: float
+    min_external_m: float | None
+    """least external clearance from pick to set-down"""
+    min_external_where: str
+    """the crane's part and the obstacle at that least clearance"""
+    min_internal_m: float | None
+    """least internal clearance from pick to set-down"""
+    external_violations: int
+    """time stamps of the whole plan at which the 0.6 m rule breaks"""
+    internal_violations: int
+    """time stamps at which the 2 m rule breaks for a pair this crane belongs to"""
+
+
+@dataclass(frozen=True)
+class Summary:
+    site: str
+    method: str
+    duration_s: float
+    n_stamps: int
+    min_clearance_m: float
+    min_crane_separation_m: float
+    cranes: tuple[CraneSummary, ...]
+    stored_timeline: str
+    """what the plan's own clearance timeline says beside the engine's: absent, agrees, ..."""
+
+    @property
+    def passes(self) -> bool:
+        """Both rules hold at every time stamp for every crane."""
+        return all(c.external_violations == c.internal_violations == 0 for c in self.cranes)
+
+    def to_dict(self) -> dict:
+        return {**asdict(self), "cranes": [asdict(c) for c in self.cranes], "pass": self.passes}
+
+
+def path_length(points: np.ndarray) -> float:
+    """Summed straight distances between successive points (T, 3) [m]."""
+    return float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=-1)))
+
+
+def control_effort(track: CraneTrack) -> float:
+    """Σ action² Δt over the track's steps and axes [s]."""
+    dt = np.diff(track.t)
+    return float(np.sum(np.square(track.action[:-1]).sum(-1) * dt))
+
+
+def hoist_work(mass_kg: float, hooks: np.ndarray, loaded: np.ndarray) -> float:
+    """m g Σ max(0, Δz) over the steps that start loaded [J]."""
+    rise = np.maximum(0.0, np.diff(hooks[:, 2]))
+    return float(mass_kg * G * np.sum(rise[np.asarray(loaded[:-1], bool)]))
+
+
+def _crane_summary(site: Site, track: CraneTrack, tl: ClearanceTimeline) -> CraneSummary:
+    crane = site.crane(track.crane)
+    hooks = hook_points(crane, track)
+    span = lift_span(track)
+    end = span[1] if span is not None else float(track.t[-1])
+    duration = end - float(track.t[0])
+    configs = lift_configurations(site, track)
+    bound = None if configs is None else _lower_bound_time(crane, track.q[0], *configs)
+    k = tl.crane_ids.index(track.crane)
+    pairs = [p for p, pair in enumerate(tl.pairs) if track.crane in pair]
+    min_ext = min_int = None
+    where = ""
+    loaded_path, work = 0.0, 0.0
+    if span is not None:
+        window = (tl.t >= span[0] - 1e-9) & (tl.t <= span[1] + 1e-9)
+        idx = np.flatnonzero(window)
+        i = idx[int(np.argmin(tl.external[k, idx]))]
+        min_ext = float(tl.external[k, i])
+        where = f"{tl.external_part[k][i]} / {tl.nearest[k][i]} at {tl.t[i]:.1f} s"
+        if pairs:
+            min_int = float(tl.internal[pairs][:, idx].min())
+        on = (track.t >= span[0] - 1e-9) & (track.t <= span[1] + 1e-9)
+        loaded_path = path_length(hooks[on])
+        work = hoist_work(site.module(track.module).mass, hooks, track.loaded)
+    return CraneSummary(
+        crane=track.crane,
+        module=track.module,
+        duration_s=duration,
+        lower_bound_s=bound,
+        ratio=None if not bound else duration / bound,
+        path_m=path_length(hooks),
+        loaded_path_m=loaded_path,
+        control_effort_s=control_effort(track),
+        hoist_work_mj=work / 1e6,
+        min_external_m=min_ext,
+        min_external_where=where,
+        min_internal_m=min_int,
+        external_violations=int(np.sum(~tl.external_ok[k])),
+        internal_violations=int(np.sum((~tl.internal_ok[pairs]).any(0))) if pairs else 0,
+    )
+
+
+def compare_timelines(stored: ClearanceTimeline | None, engine: ClearanceTimeline) -> str:
+    """What the plan's own timeline says next to the engine's, in a few words."""
+    if stored is None:
+        return "absent (the report uses the clearance engine's)"
+    if stored.crane_ids != engine.crane_ids or stored.pairs != engine.pairs:
+        return "disagrees: other cranes than the engine's"
+    if stored.t.shape != engine.t.shape or not np.allclose(stored.t, engine.t):
+        return "disagrees: other time stamps than the engine's"
+    bad = int(
+        np.sum(
+            np.any(stored.external_ok != engine.external_ok, 0)
+            | np.any(stored.internal_ok != engine.internal_ok, 0)
+        )
+    )
+    off = max(
+        float(np.max(np.abs(stored.external - engine.external), initial=0.0)),
+        float(np.max(np.abs(stored.internal - engine.internal), initial=0.0)),
+    )
+    if bad:
+        return f"disagrees: other rule verdicts at {bad} time stamps"
+    if off > 0.01:
+        return f"disagrees: clearances differ by up to {off:.2f} m (verdicts agree)"
+    return "agrees with the clearance engine"
+
+
+def summarize(site: Site, plan: LiftPlan, timeline: ClearanceTimeline) -> Summary:
+    """The summary table of a plan, from the clearance engine's ``timeline`` of it."""
+    return Summary(
+        site=plan.site,
+        method=plan.method,
+        duration_s=plan.duration,
+        n_stamps=len(timeline.t),
+        min_clearance_m=timeline.min_clearance_m,
+        min_crane_separation_m=timeline.min_crane_separation_m,
+        cranes=tuple(_crane_summary(site, track, timeline) for track in plan.cranes),
+        stored_timeline=compare_timelines(plan.clearance, timeline),
+    )
+
+
+def corridor_timeline(scene: Scene, plan: LiftPlan, t: np.ndarray) -> np.ndarray:
+    """(n, T) true where a crane's load hangs inside its pick or set-down corridor at times t,
+    the only place where the engine lets it come closer than the minimum clearance."""
+    from liftpath.crane.parts import in_corridors
+
+    n = len(scene.crane_ids)
+    q = np.tile(np.asarray(scene.arrays.cranes.start, float), (len(t), 1, 1))  # (T, n, 3)
+    loaded = np.zeros((len(t), n), bool)
+    for track in plan.cranes:
+        i = scene.crane_ids.index(track.crane)
+        q[:, i], loaded[:, i] = sample_track(track, t)
+    a, r = scene.arrays, scene.arrays.rules
+
+    def inside(q_t: jax.Array) -> jax.Array:
+        return in_corridors(a.cranes, q_t, a.load_size, a.corridors, r[2], r[3]).any(-1)
+
+    flags = np.asarray(jax.vmap(inside)(jnp.asarray(q, jnp.float32)), bool)
+    return (flags & loaded).T
