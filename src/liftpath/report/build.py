@@ -65,8 +65,8 @@ def build_report(site: Site, plan: LiftPlan, source: str = "") -> Report:
     check_plan_fits_site(site, plan)
     scene = scene_for_plan(site, plan)
     timeline = clearance_timeline(scene, plan)
-    summary = summarize(site, plan, timeline)
     corridor = corridor_timeline(scene, plan, timeline.t)
+    summary = summarize(site, plan, timeline, corridor)
     figures = {
         "paths.png": plots.paths_figure(site, plan),
         "configuration.png": plots.configuration_figure(site, plan),

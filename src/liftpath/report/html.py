@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from html import escape
 
 from liftpath import __version__
-from liftpath.report.metrics import CraneSummary, Summary
+from liftpath.report.metrics import Summary
 
 
 @dataclass(frozen=True)
@@ -34,9 +34,11 @@ table { border-collapse: collapse; margin: 12px 0; min-width: 60%; }
 th, td { padding: 5px 12px; border-bottom: 1px solid #e3e8eb; text-align: right; }
 th:first-child, td:first-child { text-align: left; color: #37474f; }
 thead th { border-bottom: 2px solid #b0bec5; }
+.where { color: #5b6670; font-size: 12px; }
 td.ok { color: #2e7d32; font-weight: 600; } td.bad { color: #c62828; font-weight: 600; }
 .note { color: #5b6670; font-size: 13px; max-width: 900px; }
-figure { margin: 16px 0 8px; } figure img { max-width: 100%; height: auto; border: 1px solid #eceff1; }
+figure { margin: 16px 0 8px; }
+figure img { max-width: 100%; height: auto; border: 1px solid #eceff1; }
 figcaption { color: #37474f; font-size: 14px; margin-top: 6px; max-width: 1000px; }
 """
 
@@ -61,10 +63,10 @@ def _rows(summary: Summary) -> list[tuple[str, list[tuple[str, str]]]]:
     def rule_row(label: str, attr: str) -> tuple[str, list[tuple[str, str]]]:
         return label, [_rule(getattr(c, attr), n) for c in cs]
 
-    def least(c: CraneSummary) -> str:
-        if c.min_external_m is None:
+    def least(value: float | None, where: str) -> str:
+        if value is None:
             return "–"
-        return f"{c.min_external_m:.3f} ({escape(c.min_external_where)})"
+        return f'{value:.3f}<br><span class="where">{escape(where)}</span>'
 
     return [
         row("module", lambda c: escape(c.module or "–")),
@@ -75,9 +77,21 @@ def _rows(summary: Summary) -> list[tuple[str, list[tuple[str, str]]]]:
         row("hook path, pick to set-down [m]", lambda c: f"{c.loaded_path_m:.1f}"),
         row("control effort Σ a² Δt [s]", lambda c: f"{c.control_effort_s:.1f}"),
         row("hoist work on the load [MJ]", lambda c: f"{c.hoist_work_mj:.2f}"),
-        row("least external clearance, pick to set-down [m]", least),
-        row("least internal clearance, pick to set-down [m]", lambda c: _num(c.min_internal_m, ".2f")),
-        rule_row(f"external rule ({summary.min_clearance_m:g} m), whole plan", "external_violations"),
+        row(
+            "least external clearance, pick to set-down [m]",
+            lambda c: least(c.min_external_m, c.min_external_where),
+        ),
+        row(
+            "… outside the pick and set-down corridors [m]",
+            lambda c: least(c.min_external_outside_m, c.min_external_outside_where),
+        ),
+        row(
+            "least internal clearance, pick to set-down [m]",
+            lambda c: _num(c.min_internal_m, ".2f"),
+        ),
+        rule_row(
+            f"external rule ({summary.min_clearance_m:g} m), whole plan", "external_violations"
+        ),
         rule_row(
             f"internal rule ({summary.min_crane_separation_m:g} m), whole plan",
             "internal_violations",
@@ -90,8 +104,9 @@ def summary_table(summary: Summary) -> str:
     head = "".join(f"<th>{escape(c.crane)}</th>" for c in summary.cranes)
     body = []
     for label, cells in _rows(summary):
-        tds = "".join(f'<td class="{cls}">{text}</td>' if cls else f"<td>{text}</td>"
-                      for cls, text in cells)
+        tds = "".join(
+            f'<td class="{cls}">{text}</td>' if cls else f"<td>{text}</td>" for cls, text in cells
+        )
         body.append(f"<tr><td>{escape(label)}</td>{tds}</tr>")
     return (
         f'<table id="summary"><thead><tr><th>metric</th>{head}</tr></thead>'
@@ -99,9 +114,7 @@ def summary_table(summary: Summary) -> str:
     )
 
 
-def report_page(
-    summary: Summary, figures: list[tuple[FigureSpec, bytes]], source: str = ""
-) -> str:
+def report_page(summary: Summary, figures: list[tuple[FigureSpec, bytes]], source: str = "") -> str:
     """The whole page: summary table first, then every figure inlined as a data URI."""
     verdict = (
         '<span class="verdict pass">both clearance rules hold at every time stamp</span>'
@@ -116,7 +129,7 @@ def report_page(
             f'<figure><img src="{uri}" alt="{escape(spec.title)}">'
             f"<figcaption>{escape(spec.caption)}</figcaption></figure>"
         )
-    source_text = f" · plan file {escape(source)}" if source else ""
+    source_text = f" · from {escape(source)}" if source else ""
     return f"""<!DOCTYPE html>
 <html lang="en">
 <head>

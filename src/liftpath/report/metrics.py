@@ -15,7 +15,8 @@ Definitions (every one is computed from the plan as written, at its own time sta
 - **hoist work** [MJ]: m g Σ max(0, Δz) over the steps the module hangs from the hook, the
   potential energy the hoist puts into the load, counting every rise and crediting no descent.
 - **clearances** [m]: from the clearance engine (``clearance_timeline``): the least external
-  clearance of the crane and the least internal clearance of any pair it belongs to, from pick to
+  clearance of the crane (also outside its pick and set-down corridors, where the load may meet
+  its neighbours) and the least internal clearance of any pair it belongs to, from pick to
   set-down; the **verdicts** say whether each rule holds at every time stamp of the whole plan
   (the set-down corridor exemption applied, as the engine applies it).
 """
@@ -115,6 +116,9 @@ class CraneSummary:
     """least external clearance from pick to set-down"""
     min_external_where: str
     """the crane's part and the obstacle at that least clearance"""
+    min_external_outside_m: float | None
+    """least external clearance from pick to set-down outside the pick and set-down corridors"""
+    min_external_outside_where: str
     min_internal_m: float | None
     """least internal clearance from pick to set-down"""
     external_violations: int
@@ -161,7 +165,19 @@ def hoist_work(mass_kg: float, hooks: np.ndarray, loaded: np.ndarray) -> float:
     return float(mass_kg * G * np.sum(rise[np.asarray(loaded[:-1], bool)]))
 
 
-def _crane_summary(site: Site, track: CraneTrack, tl: ClearanceTimeline) -> CraneSummary:
+def _least(tl: ClearanceTimeline, k: int, idx: np.ndarray) -> tuple[float | None, str]:
+    """The least external clearance of crane k among the stamps idx, and where it is."""
+    if idx.size == 0:
+        return None, ""
+    i = idx[int(np.argmin(tl.external[k, idx]))]
+    return float(
+        tl.external[k, i]
+    ), f"{tl.external_part[k][i]} / {tl.nearest[k][i]}, {tl.t[i]:.1f} s"
+
+
+def _crane_summary(
+    site: Site, track: CraneTrack, tl: ClearanceTimeline, corridor: np.ndarray
+) -> CraneSummary:
     crane = site.crane(track.crane)
     hooks = hook_points(crane, track)
     span = lift_span(track)
@@ -171,15 +187,14 @@ def _crane_summary(site: Site, track: CraneTrack, tl: ClearanceTimeline) -> Cran
     bound = None if configs is None else _lower_bound_time(crane, track.q[0], *configs)
     k = tl.crane_ids.index(track.crane)
     pairs = [p for p, pair in enumerate(tl.pairs) if track.crane in pair]
-    min_ext = min_int = None
-    where = ""
+    min_ext = min_out = min_int = None
+    where = where_out = ""
     loaded_path, work = 0.0, 0.0
     if span is not None:
         window = (tl.t >= span[0] - 1e-9) & (tl.t <= span[1] + 1e-9)
         idx = np.flatnonzero(window)
-        i = idx[int(np.argmin(tl.external[k, idx]))]
-        min_ext = float(tl.external[k, i])
-        where = f"{tl.external_part[k][i]} / {tl.nearest[k][i]} at {tl.t[i]:.1f} s"
+        min_ext, where = _least(tl, k, idx)
+        min_out, where_out = _least(tl, k, np.flatnonzero(window & ~corridor[k]))
         if pairs:
             min_int = float(tl.internal[pairs][:, idx].min())
         on = (track.t >= span[0] - 1e-9) & (track.t <= span[1] + 1e-9)
@@ -197,6 +212,8 @@ def _crane_summary(site: Site, track: CraneTrack, tl: ClearanceTimeline) -> Cran
         hoist_work_mj=work / 1e6,
         min_external_m=min_ext,
         min_external_where=where,
+        min_external_outside_m=min_out,
+        min_external_outside_where=where_out,
         min_internal_m=min_int,
         external_violations=int(np.sum(~tl.external_ok[k])),
         internal_violations=int(np.sum((~tl.internal_ok[pairs]).any(0))) if pairs else 0,
@@ -228,8 +245,14 @@ def compare_timelines(stored: ClearanceTimeline | None, engine: ClearanceTimelin
     return "agrees with the clearance engine"
 
 
-def summarize(site: Site, plan: LiftPlan, timeline: ClearanceTimeline) -> Summary:
-    """The summary table of a plan, from the clearance engine's ``timeline`` of it."""
+def summarize(
+    site: Site, plan: LiftPlan, timeline: ClearanceTimeline, corridor: np.ndarray | None = None
+) -> Summary:
+    """The summary table of a plan, from the clearance engine's ``timeline`` of it and the
+    stamps (n, T) at which each load hangs in a corridor (``corridor_timeline``; none if left
+    out)."""
+    if corridor is None:
+        corridor = np.zeros(timeline.external.shape, bool)
     return Summary(
         site=plan.site,
         method=plan.method,
@@ -237,7 +260,7 @@ def summarize(site: Site, plan: LiftPlan, timeline: ClearanceTimeline) -> Summar
         n_stamps=len(timeline.t),
         min_clearance_m=timeline.min_clearance_m,
         min_crane_separation_m=timeline.min_crane_separation_m,
-        cranes=tuple(_crane_summary(site, track, timeline) for track in plan.cranes),
+        cranes=tuple(_crane_summary(site, track, timeline, corridor) for track in plan.cranes),
         stored_timeline=compare_timelines(plan.clearance, timeline),
     )
 

@@ -24,7 +24,7 @@ from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
 from liftpath.liftplan import ClearanceTimeline, CraneTrack, LiftPlan
 from liftpath.report.metrics import hook_points, lift_span
-from liftpath.site.model import Obstacle, Site
+from liftpath.site.model import Module, Obstacle, Pose, Site
 
 CRANE_COLOURS = ("#e09a00", "#d2451b", "#1e88e5", "#8e24aa")
 """the viewer's crane colours (TC1 amber, slightly darker on white paper, TC2 orange-red, ...)"""
@@ -100,6 +100,24 @@ def _box_faces(o: Obstacle) -> list[np.ndarray]:
     return [p[[0, 1, 2, 3]], p[[4, 5, 6, 7]], *(p[f] for f in sides)]
 
 
+def _module_outline(ax3: object, ax2: object, module: Module, pose: Pose, colour: str) -> None:
+    """The module's box at a pose, outlined in the crane's colour in 3D and in plan."""
+    x, y, z = pose.position
+    box = Obstacle(
+        id=module.id,
+        kind="module",
+        center=(x, y, z + 0.5 * module.size[2]),
+        size=module.size,  # length along the pose's yaw
+        yaw=pose.yaw,
+    )
+    p = _corners(box)
+    for ring in (p[[0, 1, 2, 3, 0]], p[[4, 5, 6, 7, 4]]):
+        ax3.plot(*ring.T, color=colour, lw=1.3)
+    for i in range(4):
+        ax3.plot(*p[[i, i + 4]].T, color=colour, lw=1.3)
+    ax2.add_patch(Polygon(p[:4, :2], closed=True, fill=False, ec=colour, lw=1.6, zorder=4))
+
+
 def _lift_points(site: Site, track: CraneTrack) -> tuple[np.ndarray, np.ndarray] | None:
     from liftpath.crane.kinematics import hook_point_for
 
@@ -124,8 +142,8 @@ def _path_segments(track: CraneTrack, hooks: np.ndarray) -> tuple[np.ndarray, np
 def paths_figure(site: Site, plan: LiftPlan) -> Figure:
     """The hook paths of every crane in 3D (left) and in plan (right), with the site's obstacles,
     each crane's mast and jib reach, and the pick and place points of each module."""
-    fig = Figure(figsize=(14, 6.6), layout="constrained")
-    grid = fig.add_gridspec(1, 2, width_ratios=(1.35, 1))
+    fig = Figure(figsize=(14, 6.2), layout="constrained")
+    grid = fig.add_gridspec(1, 2, width_ratios=(1.45, 1), wspace=0.08)
     ax3 = fig.add_subplot(grid[0], projection="3d")
     ax2 = fig.add_subplot(grid[1])
     fig.suptitle(f"Lifting paths of the hooks ({plan.method} plan)", fontsize=13)
@@ -147,7 +165,9 @@ def paths_figure(site: Site, plan: LiftPlan) -> Figure:
             )
         )
     ax3.add_collection3d(
-        Poly3DCollection(faces, facecolors=colours, edgecolors="#6d7278", linewidths=0.25, alpha=0.3)
+        Poly3DCollection(
+            faces, facecolors=colours, edgecolors="#6d7278", linewidths=0.25, alpha=0.3
+        )
     )
     lows = [_corners(o).min(0) for o in site.obstacles]
     highs = [_corners(o).max(0) for o in site.obstacles]
@@ -184,12 +204,18 @@ def paths_figure(site: Site, plan: LiftPlan) -> Figure:
         lows.append(hooks.min(0))
         highs.append(np.r_[hooks.max(0)[:2], crane.jib_height + 4])
         points = _lift_points(site, track)
+        if track.module is not None:
+            module = site.module(track.module)
+            for pose in (module.pick, module.place):
+                _module_outline(ax3, ax2, module, pose, colour)
         if points is not None:
             for point, marker, name in ((points[0], "^", "pick"), (points[1], "s", "place")):
                 ax3.scatter(
                     *point, color=colour, marker=marker, s=70, edgecolor="black", depthshade=False
                 )
-                ax2.scatter(*point[:2], color=colour, marker=marker, s=70, edgecolor="black", zorder=5)
+                ax2.scatter(
+                    *point[:2], color=colour, marker=marker, s=70, edgecolor="black", zorder=5
+                )
                 ax2.annotate(
                     f"{name} {track.module}",
                     point[:2],
@@ -212,12 +238,12 @@ def paths_figure(site: Site, plan: LiftPlan) -> Figure:
     lo, hi = np.min(lows, 0), np.max(highs, 0)
     lo[2] = 0.0
     ax3.set(xlim=(lo[0], hi[0]), ylim=(lo[1], hi[1]), zlim=(0, hi[2]))
-    ax3.set_box_aspect(tuple(hi - lo), zoom=1.05)
+    ax3.set_box_aspect(tuple(hi - lo), zoom=1.2)
     ax3.view_init(elev=24, azim=-62)
     ax3.set_xlabel("x east [m]")
     ax3.set_ylabel("y north [m]")
     ax3.set_zlabel("z [m]")
-    ax3.set_title("3D view (buildings, core, modules, trucks translucent)", fontsize=10)
+    ax3.text2D(0.5, 0.9, "3D view (site objects translucent)", transform=ax3.transAxes, ha="center")
     ax2.set_aspect("equal")
     ax2.set(xlim=(lo[0] - 2, hi[0] + 2), ylim=(lo[1] - 2, hi[1] + 2))
     ax2.set_xlabel("x east [m]")
@@ -371,7 +397,9 @@ def clearance_figure(
         d = tl.external[k]
         span = lift_span(track)
         inside = (tl.t >= span[0] - 1e-9) & (tl.t <= span[1] + 1e-9) if span else tl.t < 0
-        _shade(ax, tl.t, corridor[k], CORRIDOR_COLOUR, "load in a pick/set-down\ncorridor (may touch)")
+        _shade(
+            ax, tl.t, corridor[k], CORRIDOR_COLOUR, "load in a pick/set-down\ncorridor (may touch)"
+        )
         ax.plot(tl.t, d, color=colour, lw=1.0, alpha=0.5, label="external clearance")
         ax.plot(tl.t, np.where(inside, d, np.nan), color=colour, lw=2.2, label="… pick to set-down")
         _rule_line(ax, limit, "min. clearance")
@@ -412,7 +440,9 @@ def clearance_figure(
             if track.crane in pair:
                 _events(ax, track, colour=crane_colour(site, track.crane), label=False)
         i = int(np.argmin(d))
-        _label_least(ax, tl.t[i], d[i], f"least {d[i]:.2f} m ({' / '.join(tl.internal_parts[p][i])})")
+        _label_least(
+            ax, tl.t[i], d[i], f"least {d[i]:.2f} m ({' / '.join(tl.internal_parts[p][i])})"
+        )
         _clearance_axis(ax, d, sep)
         ax.set_ylabel("internal clearance [m]")
         ax.set_title(f"Internal clearance, {pair[0]} / {pair[1]}", weight="bold")
