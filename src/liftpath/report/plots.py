@@ -22,6 +22,7 @@ from matplotlib.patches import Circle, Polygon
 from matplotlib.ticker import FuncFormatter, NullFormatter
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
+from liftpath.crane.kinematics import hook_point_for
 from liftpath.liftplan import ClearanceTimeline, CraneTrack, LiftPlan
 from liftpath.report.metrics import hook_points, lift_span
 from liftpath.site.model import Module, Obstacle, Pose, Site
@@ -119,8 +120,6 @@ def _module_outline(ax3: object, ax2: object, module: Module, pose: Pose, colour
 
 
 def _lift_points(site: Site, track: CraneTrack) -> tuple[np.ndarray, np.ndarray] | None:
-    from liftpath.crane.kinematics import hook_point_for
-
     if track.module is None:
         return None
     crane, module = site.crane(track.crane), site.module(track.module)
