@@ -143,3 +143,14 @@ def test_a_missing_file_is_refused_in_one_line(tmp_path):
 def test_saving_leaves_no_temporary_file_behind(site, tmp_path):
     save_site(site, tmp_path / "a.yaml")
     assert [p.name for p in tmp_path.iterdir()] == ["a.yaml"]
+
+
+def test_written_files_get_the_usual_permissions(site, tmp_path):
+    import os
+
+    mask = os.umask(0o022)
+    try:
+        path = save_site(site, tmp_path / "b.yaml")
+    finally:
+        os.umask(mask)
+    assert oct(path.stat().st_mode & 0o777) == oct(0o644)
