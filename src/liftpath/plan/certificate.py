@@ -1,0 +1,386 @@
+"""The collision checker of every planner, and the motion certificate that stops tunnelling.
+
+A state is checked with the exact clearance engine (``liftpath.scene.clearance``, jitted once and
+vmapped over batches). A straight motion in q between two checked states is certified safe when,
+for every pair of consecutive samples i, j along it,
+
+    (c_i + c_j - D_ij) / 2 >= threshold    (and c_i, c_j >= threshold),
+
+where c are the clearances at the samples and D_ij bounds the displacement of any point of the
+crane and its load between them: D = R |Δslew| + |Δtrolley| + |Δhook|, with R the largest radius
+of any part about the mast axis (jib tip, counter-jib end, load corners at the farthest trolley
+position). Any point between the samples lies within s D of sample i and (1 - s) D of sample j,
+and a distance moves no faster than the points it measures, so the clearance in between is at
+least (c_i + c_j - D) / 2. Samples are placed so that D <= ``delta`` and refined where that is not
+enough. A loaded crane whose hook may enter an approach corridor in between gets a further
+half-diagonal x π/2 (the riggers turn the load to its pose in there, see ``crane.parts``).
+
+Travel never uses the corridor exemption: the threshold is ``min_clearance_m`` for the crane and
+``min_crane_separation_m`` between cranes. The vertical approach into a corridor (slew and trolley
+fixed over the pick or place point) is checked instead by its swept volume, exactly: a pure hoist
+motion sweeps the rope, hook and load along z, and the swept shape of a VA-OBB moving vertically
+is again a VA-OBB; at the corridor's top the load turns about the rope, which a square box of the
+load's half-diagonal covers. Those boxes are measured with the same kernel against the same
+obstacles, with the corridor rule for the load and the ordinary rules for everything else.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from liftpath.crane.parts import HOOK, LOAD, MAST, ROPE, crane_boxes, part_mask
+from liftpath.geometry.kernels import ROUNDING, box_distance
+from liftpath.scene import FAR, Scene, clearance
+from liftpath.site.model import Obstacle, Site
+
+DELTA = 0.25
+"""largest displacement bound between two certificate samples [m]"""
+
+
+def _batched(scene: object, q: jax.Array, loaded: jax.Array) -> tuple[jax.Array, jax.Array]:
+    c = jax.vmap(clearance, in_axes=(None, 0, 0))(scene, q, loaded)
+    return c.external, c.internal
+
+
+_clearances = jax.jit(_batched)
+
+
+BUCKETS = (256, 4096, 32768)
+"""batch sizes the clearance query is compiled for (larger batches go in pieces)"""
+OBSTACLE_PAD = 32
+"""obstacle counts are padded to a multiple of this, so that every leg's scene shares one
+compiled query"""
+
+
+def _bucket(n: int) -> int:
+    return next((b for b in BUCKETS if b >= n), BUCKETS[-1])
+
+
+def module_obstacle(site: Site, module_id: str, where: str) -> Obstacle:
+    """A module standing at its pick (``pick``) or place (``place``) pose, as an obstacle."""
+    m = site.module(module_id)
+    pose = m.pick if where == "pick" else m.place
+    x, y, z = pose.position
+    return Obstacle(
+        id=f"{m.id}@{where}",
+        kind="module",
+        center=(x, y, z + m.size[2] / 2),
+        size=m.size,
+        yaw=pose.yaw,
+    )
+
+
+def leg_scene(site: Site, lifts: tuple[str, ...], extra: tuple[Obstacle, ...]) -> Scene:
+    """The scene of a lift leg: the site, its cranes lifting ``lifts``, and extra obstacles
+    (padded with far-away boxes, which change no distance, to a multiple of OBSTACLE_PAD)."""
+    scene = Scene.from_site(
+        dataclasses.replace(site, obstacles=site.obstacles + extra, current_lifts=lifts)
+    )
+    obstacles = np.asarray(scene.arrays.obstacles)
+    pad = -len(obstacles) % OBSTACLE_PAD
+    far = np.tile(
+        np.array([FAR / 10, FAR / 10, FAR / 10, 0.1, 0.1, 0.1, 0.0], np.float32), (pad, 1)
+    )
+    arrays = scene.arrays.replace(obstacles=jnp.asarray(np.concatenate([obstacles, far])))
+    return dataclasses.replace(scene, arrays=arrays)
+
+
+def reach_radius(scene: Scene, k: int, loaded: bool) -> float:
+    """R: the largest distance from crane k's mast axis of any point of its slewing parts [m]."""
+    crane = scene.site.cranes[k]
+    g = crane.geometry
+    half = 0.5 * g.jib_width
+    size = np.asarray(scene.arrays.load_size[k], float)
+    corner = math.hypot(size[0] / 2, size[1] / 2) if loaded else math.sqrt(2) * 0.4
+    return max(
+        math.hypot(crane.jib_length, half),
+        math.hypot(crane.counter_jib_length, half),
+        crane.trolley_range[1] + max(corner, 0.5 * g.trolley_length),
+    )
+
+
+@dataclass
+class Checker:
+    """Clearances of one scene for batches of configurations of every crane.
+
+    ``q_rest`` (n, 3) holds the cranes that do not move; ``loaded`` (n,) their loads.
+    """
+
+    scene: Scene
+    q_rest: np.ndarray
+    loaded: np.ndarray
+    calls: int = 0
+    states: int = 0
+
+    @property
+    def rules(self) -> tuple[float, float]:
+        r = self.scene.site.rules
+        return r.min_clearance_m, r.min_crane_separation_m
+
+    def full(self, k: int, q: np.ndarray) -> np.ndarray:
+        """Configurations (B, n, 3) with crane k at q (B, 3), the others at rest."""
+        out = np.repeat(self.q_rest[None].astype(float), len(q), 0)
+        out[:, k] = q
+        return out
+
+    def query(self, q_all: np.ndarray, loaded: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
+        """External (B, n) and internal (B, pairs) clearances at configurations (B, n, 3)."""
+        if len(q_all) > BUCKETS[-1]:
+            parts = [
+                self.query(
+                    q_all[i : i + BUCKETS[-1]],
+                    None if loaded is None else loaded[i : i + BUCKETS[-1]],
+                )
+                for i in range(0, len(q_all), BUCKETS[-1])
+            ]
+            return tuple(np.concatenate(x) for x in zip(*parts, strict=True))
+        b = len(q_all)
+        size = _bucket(b)
+        q = np.zeros((size, *q_all.shape[1:]), np.float32)
+        q[:b] = q_all
+        q[b:] = q_all[-1]
+        lo = np.repeat(self.loaded[None], b, 0) if loaded is None else np.asarray(loaded, bool)
+        lo = np.concatenate([lo, np.repeat(lo[-1:], size - b, 0)])
+        ext, inn = _clearances(self.scene.arrays, jnp.asarray(q), jnp.asarray(lo))
+        self.calls += 1
+        self.states += b
+        return np.asarray(ext, float)[:b], np.asarray(inn, float)[:b]
+
+    def warm_up(self) -> None:
+        """Compile the query for every batch size (outside any planner's clock)."""
+        for size in BUCKETS:
+            self.query(np.repeat(self.q_rest[None], size, 0))
+
+    def margins(self, k: int, q: np.ndarray) -> np.ndarray:
+        """(B,) least margin of crane k at q (B, 3) over its clearance and separation rules."""
+        ext, inn = self.query(self.full(k, q))
+        clr, sep = self.rules
+        m = ext[:, k] - clr
+        if inn.shape[1]:
+            m = np.minimum(m, inn.min(1) - sep)
+        return m
+
+    def in_range(self, k: int, q: np.ndarray) -> np.ndarray:
+        crane = self.scene.site.cranes[k]
+        (r0, r1), (h0, h1) = crane.trolley_range, crane.hook_range
+        return (q[:, 1] >= r0) & (q[:, 1] <= r1) & (q[:, 2] >= h0) & (q[:, 2] <= h1)
+
+
+def displacement(r: float, dq: np.ndarray) -> np.ndarray:
+    """Bound (…,) on the displacement of any point of a crane for configuration steps dq (…, 3)."""
+    return r * np.abs(dq[..., 0]) + np.abs(dq[..., 1]) + np.abs(dq[..., 2])
+
+
+def corridor_risk(scene: Scene, k: int, q: np.ndarray, reach: np.ndarray) -> np.ndarray:
+    """(B-1,) the load's turn in a corridor (half-diagonal × π/2) where a step of a loaded crane k
+    between consecutive samples q (B, 3) may enter one of its corridors, else 0."""
+    p = scene.arrays
+    crane = scene.site.cranes[k]
+    rules = scene.site.rules
+    size = np.asarray(p.load_size[k], float)
+    cor = np.asarray(p.corridors[k], float)  # (2, 4)
+    hook = np.stack(
+        [
+            crane.base[0] + q[:, 1] * np.cos(q[:, 0]),
+            crane.base[1] + q[:, 1] * np.sin(q[:, 0]),
+            crane.jib_height - q[:, 2],
+        ],
+        -1,
+    )
+    bottom = hook[:, 2] - crane.geometry.rigging_height - size[2]
+    plan = np.linalg.norm(hook[:, None, :2] - cor[None, :, :2], axis=-1)  # (B, 2)
+    above = bottom[:, None] - cor[None, :, 2]
+    near = np.minimum(plan[:-1], plan[1:]) - reach[:, None] <= rules.corridor_radius_m
+    low = np.minimum(above[:-1], above[1:]) - reach[:, None] < rules.corridor_height_m
+    risky = np.any(near & low, -1)
+    return np.where(risky, math.hypot(size[0] / 2, size[1] / 2) * math.pi / 2, 0.0)
+
+
+def densify(path: np.ndarray, r: float, delta: float = DELTA) -> tuple[np.ndarray, np.ndarray]:
+    """Samples (S, 3) along a path (k, 3), slew unwrapped, so that consecutive samples are at most
+    ``delta`` apart in displacement bound; every waypoint is a sample. Also (S-1,) the path
+    segment of each step."""
+    out, seg = [path[:1]], []
+    for i in range(len(path) - 1):
+        a, b = path[i], path[i + 1]
+        n = max(1, math.ceil(float(displacement(r, b - a)) / delta))
+        s = np.linspace(0, 1, n + 1)[1:, None]
+        out.append(a + s * (b - a))
+        seg += [i] * n
+    return np.concatenate(out), np.asarray(seg, int)
+
+
+@dataclass(frozen=True)
+class Certificate:
+    ok: bool
+    min_external: float
+    """least external clearance of the moving crane over the samples [m]"""
+    min_internal: float
+    """least internal clearance over the samples [m] (FAR with one crane)"""
+    samples: int
+    reason: str = ""
+    bad_segment: int = -1
+    """the first path segment that failed (-1: none, or not a path)"""
+
+
+def certify_path(
+    checker: Checker, k: int, path: np.ndarray, delta: float = DELTA, refine: int = 2
+) -> Certificate:
+    """Certify crane k's straight-segment path (k, 3) against the checker's scene."""
+    loaded = bool(checker.loaded[k])
+    r = reach_radius(checker.scene, k, loaded)
+    from liftpath.plan.timing import unwrap_path
+
+    q, seg = densify(unwrap_path(path), r, delta)
+    total = 0
+    clr, sep = checker.rules
+    for level in range(refine + 1):
+        ext, inn = checker.query(checker.full(k, q))
+        total += len(q)
+        d = displacement(r, np.diff(q, axis=0))
+        if loaded:
+            d = d + corridor_risk(checker.scene, k, q, d)
+        values = [(ext[:, k], clr)] + [(inn[:, p], sep) for p in range(inn.shape[1])]
+        bad_state = np.zeros(len(q), bool)
+        bad_step = np.zeros(len(q) - 1, bool)
+        for c, thr in values:
+            bad_state |= c < thr
+            bad_step |= 0.5 * (c[:-1] + c[1:] - d) < thr
+        min_ext = float(ext[:, k].min())
+        min_int = float(inn.min()) if inn.size else FAR
+        if bad_state.any():
+            i = int(np.argmax(bad_state))
+            where = int(seg[min(i, len(seg) - 1)] if i == 0 else seg[i - 1])
+            return Certificate(False, min_ext, min_int, total, "a sample breaks a rule", where)
+        if not bad_step.any():
+            return Certificate(True, min_ext, min_int, total)
+        if level == refine:
+            where = int(seg[np.argmax(bad_step)])
+            return Certificate(False, min_ext, min_int, total, "motion not certified", where)
+        # refine the steps that failed: split each into 4
+        pieces, new_seg = [q[:1]], []
+        for i in range(len(q) - 1):
+            n = 4 if bad_step[i] else 1
+            s = np.linspace(0, 1, n + 1)[1:, None]
+            pieces.append(q[i] + s * (q[i + 1] - q[i]))
+            new_seg += [seg[i]] * n
+        q, seg = np.concatenate(pieces), np.asarray(new_seg, int)
+    raise AssertionError("unreachable")
+
+
+# THE VERTICAL APPROACH: SWEPT BOXES
+
+
+def _z_union(a: jax.Array, b: jax.Array) -> jax.Array:
+    lo = jnp.minimum(a[2] - a[5], b[2] - b[5])
+    hi = jnp.maximum(a[2] + a[5], b[2] + b[5])
+    return a.at[2].set(0.5 * (lo + hi)).at[5].set(0.5 * (hi - lo))
+
+
+def _descent(
+    arrays: object,
+    k: jax.Array,
+    q_top: jax.Array,
+    q_bottom: jax.Array,
+    loaded: jax.Array,
+    corridor: jax.Array,
+) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """Least distances of crane k's swept rope/hook, swept load and the other cranes."""
+    p = arrays.cranes
+    size = arrays.load_size
+    yaw_top = q_top[:, 0]
+    yaw_bottom = yaw_top.at[k].set(arrays.corridors[k, corridor, 3])
+    top = crane_boxes(p, q_top, size, yaw_top)
+    bottom = crane_boxes(p, q_bottom, size, yaw_bottom)
+    rope = _z_union(top[k, ROPE], bottom[k, ROPE])
+    hook = _z_union(top[k, HOOK], bottom[k, HOOK])
+    load_down = _z_union(top[k, LOAD].at[6].set(bottom[k, LOAD, 6]), bottom[k, LOAD])
+    half_diag = jnp.hypot(size[k, 0], size[k, 1]) / 2
+    load_turn = top[k, LOAD].at[3].set(half_diag).at[4].set(half_diag)
+    hanging = jnp.stack([rope, hook])
+    loads = jnp.stack([load_down, load_turn])
+    obstacles = arrays.obstacles
+    d_hang = jnp.minimum(
+        box_distance(hanging[:, None], obstacles[None]).min(),
+        box_distance(hanging, top[k, MAST]).min(),
+    )
+    d_load = jnp.minimum(
+        box_distance(loads[:, None], obstacles[None]).min(), box_distance(loads, top[k, MAST]).min()
+    )
+    d_load = jnp.where(loaded[k], d_load, FAR)
+    moving = jnp.concatenate([hanging, loads], 0)  # (4, 7)
+    use = jnp.array([True, True, False, False]) | loaded[k]
+    n = q_top.shape[0]
+    d = box_distance(moving[None, :, None], top[:, None, :])  # (n, 4, P)
+    present = part_mask(loaded) & (jnp.arange(n) != k)[:, None]  # (n, P)
+    d = jnp.where(use[None, :, None] & present[:, None, :], d, FAR)
+    return d_hang, d_load, d.min()
+
+
+_descent_jit = jax.jit(_descent)
+
+
+def certify_descent(
+    checker: Checker, k: int, q_top: np.ndarray, q_bottom: np.ndarray, corridor: int
+) -> Certificate:
+    """Certify crane k's vertical move between q_top and q_bottom (same slew and trolley) over
+    its pick (corridor 0) or place (1) point, by swept boxes; the other cranes at rest."""
+    if abs(q_top[0] - q_bottom[0]) > 1e-9 or abs(q_top[1] - q_bottom[1]) > 1e-9:
+        raise ValueError("certify_descent: a descent moves the hook only")
+    top, bottom = checker.full(k, q_top[None])[0], checker.full(k, q_bottom[None])[0]
+    d_hang, d_load, d_int = (
+        float(x)
+        for x in _descent_jit(
+            checker.scene.arrays,
+            k,
+            jnp.asarray(top, jnp.float32),
+            jnp.asarray(bottom, jnp.float32),
+            jnp.asarray(checker.loaded),
+            corridor,
+        )
+    )
+    rules = checker.scene.site.rules
+    ok = (
+        d_hang >= rules.min_clearance_m - ROUNDING
+        and d_load >= rules.corridor_clearance_m - ROUNDING
+        and d_int >= rules.min_crane_separation_m - ROUNDING
+    )
+    reason = (
+        ""
+        if ok
+        else (
+            f"approach not clear: rope/hook {d_hang:.2f} m, load {d_load:.2f} m, cranes {d_int:.2f} m"
+        )
+    )
+    return Certificate(ok, min(d_hang, d_load), d_int, 1, reason)
+
+
+# TWO CRANES IN TIME
+
+
+def certify_timed(
+    checker: Checker,
+    q: np.ndarray,
+    loaded: np.ndarray,
+    radius: np.ndarray,
+) -> tuple[bool, float, np.ndarray]:
+    """The internal clearance rule along a timed motion of every crane: q (T, n, 3) at sample
+    times, loaded (T, n), radius (n,) each crane's R. Returns (ok, least internal clearance,
+    (T-1,) steps that failed)."""
+    _, inn = checker.query(q, loaded)
+    dq = np.diff(q, axis=0)
+    dq[..., 0] = (dq[..., 0] + np.pi) % (2 * np.pi) - np.pi
+    d = sum(displacement(radius[i], dq[:, i]) for i in range(q.shape[1]))
+    for i in range(q.shape[1]):
+        if loaded[:, i].any():
+            d = d + corridor_risk(checker.scene, i, q[:, i], displacement(radius[i], dq[:, i]))
+    sep = checker.rules[1]
+    c = inn.min(1)
+    bad = (0.5 * (c[:-1] + c[1:] - d) < sep) | (c[:-1] < sep) | (c[1:] < sep)
+    return not bad.any(), float(c.min()), bad

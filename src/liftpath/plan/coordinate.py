@@ -1,0 +1,228 @@
+"""Lifts of one or two cranes, planned together, as one ``liftpath-plan/1`` lift plan.
+
+One lift: the crane plans around the others standing at their start configurations.
+
+Two lifts at once, prioritised in space-time: the first crane plans its lift with the second
+standing at its start; the second plans its path with the first at its start, then its timing is
+planned around the first crane's timed trajectory as a moving obstacle (path-velocity
+decomposition): it waits at waypoints (its start, or a waypoint before the conflict) until the
+internal clearance rule (``min_crane_separation_m``) holds, certified along the whole timed motion
+of both cranes (``certify_timed``). A module that has been set down is an obstacle to the other
+crane, and so are the modules still waiting on the trucks.
+
+Every plan's clearance timeline is re-computed by ``liftplan.clearance_timeline`` before it is
+returned; a lift that fails any check is reported as failed, never returned as a path.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from liftpath.liftplan import CraneTrack, Event, LiftPlan, clearance_timeline, scene_for_plan
+from liftpath.plan.certificate import (
+    Checker,
+    certify_descent,
+    certify_timed,
+    leg_scene,
+    module_obstacle,
+    reach_radius,
+)
+from liftpath.plan.lift import LegPlanner, LiftResult, PlanConfig, lift_points, plan_lift
+from liftpath.plan.timing import Trajectory, lower_bound_time
+from liftpath.site.model import Site
+
+
+def _checkers(
+    site: Site, lifts: tuple[str, ...], k: int, q_rest: np.ndarray, placed: tuple[str, ...]
+) -> tuple[Checker, Checker]:
+    """The empty-leg and loaded-leg checkers of crane k."""
+    own = next(m for m in lifts if site.module(m).crane == site.cranes[k].id)
+    waiting = tuple(module_obstacle(site, m, "pick") for m in lifts)
+    set_down = tuple(module_obstacle(site, m, "place") for m in placed)
+    n = len(site.cranes)
+    empty = np.zeros(n, bool)
+    loaded = empty.copy()
+    loaded[k] = True
+    scene_empty = leg_scene(site, lifts, waiting + set_down)
+    others = tuple(o for o in waiting if not o.id.startswith(f"{own}@"))
+    scene_loaded = leg_scene(site, lifts, others + set_down)
+    return Checker(scene_empty, q_rest, empty), Checker(scene_loaded, q_rest, loaded)
+
+
+@dataclass
+class Outcome:
+    """What ``plan_lifts`` found: the plan (None when any lift failed) and each lift's result."""
+
+    plan: LiftPlan | None
+    lifts: list[LiftResult]
+    method: str
+    lower_bounds: dict[str, float]
+    reason: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return self.plan is not None
+
+
+def warm_up(site: Site, modules: tuple[str, ...]) -> float:
+    """Compile the clearance queries once (seconds taken); planners' clocks start after this."""
+    t0 = time.perf_counter()
+    start = np.array([c.start for c in site.cranes], float)
+    k = site.crane_index(site.module(modules[0]).crane)
+    for checker in _checkers(site, modules, k, start, ()):
+        checker.warm_up()
+        pts = lift_points(site, site.cranes[k], modules[0])
+        certify_descent(checker, k, pts.pre_pick, pts.q_pick, 0)
+    return time.perf_counter() - t0
+
+
+def plan_lifts(
+    site: Site, modules: tuple[str, ...], method: str, planner: LegPlanner, config: PlanConfig
+) -> Outcome:
+    """Plan the lifts of ``modules`` (at most one per crane) with one leg planner."""
+    order = sorted(modules, key=lambda m: site.crane_index(site.module(m).crane))
+    warm_up(site, tuple(order))
+    start = np.array([c.start for c in site.cranes], float)
+    results: list[LiftResult] = []
+    bounds = {}
+    for n_done, m in enumerate(order):
+        k = site.crane_index(site.module(m).crane)
+        pts = lift_points(site, site.cranes[k], m)
+        bounds[m] = lower_bound_time(site.cranes[k], start[k], pts.q_pick, pts.q_place)
+        placed = tuple(order[:n_done])
+        checkers = _checkers(site, tuple(order), k, start, placed)
+        cfg = dataclasses.replace(config, seed=config.seed + 7919 * n_done)
+        results.append(plan_lift(site, k, m, start[k], checkers, planner, cfg))
+    if not all(r.ok for r in results):
+        bad = next(r for r in results if not r.ok)
+        return Outcome(None, results, method, bounds, f"{bad.module} ({bad.crane}): {bad.reason}")
+    if len(results) == 2:
+        t0 = time.perf_counter()
+        scheduled, reason = schedule_second(site, tuple(order), results, config)
+        results[1].planning_time_s += time.perf_counter() - t0
+        if scheduled is None:
+            results[1].ok = False
+            results[1].reason = reason
+            return Outcome(None, results, method, bounds, f"{results[1].module}: {reason}")
+        results[1] = scheduled
+    plan = to_lift_plan(site, results, method)
+    check = verify(site, plan)
+    if check:
+        return Outcome(None, results, method, bounds, check)
+    return Outcome(plan, results, method, bounds)
+
+
+def _timed_samples(
+    site: Site, results: list[LiftResult], speed_bound: float, delta: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    duration = max(r.trajectory.duration for r in results)
+    dt = delta / speed_bound
+    t = np.unique(
+        np.concatenate(
+            [np.arange(0.0, duration, dt), [duration]]
+            + [r.trajectory.times for r in results]
+            + [[r.t_pick, r.t_release] for r in results]
+        )
+    )
+    n = len(site.cranes)
+    q = np.repeat(np.array([c.start for c in site.cranes], float)[None], len(t), 0)
+    loaded = np.zeros((len(t), n), bool)
+    for r in results:
+        k = site.crane_index(r.crane)
+        q[:, k] = r.trajectory.sample(t)[0]
+        loaded[:, k] = (t >= r.t_pick) & (t < r.t_release)
+    return t, q, loaded
+
+
+def schedule_second(
+    site: Site, lifts: tuple[str, ...], results: list[LiftResult], config: PlanConfig
+) -> tuple[LiftResult | None, str]:
+    """The second lift with waits that keep it clear of the first crane's timed trajectory."""
+    first, second = results
+    scene = leg_scene(site, lifts, ())
+    n = len(site.cranes)
+    checker = Checker(scene, np.array([c.start for c in site.cranes], float), np.zeros(n, bool))
+    radius = np.array([reach_radius(scene, k, True) for k in range(n)])
+    speed = sum(
+        radius[k] * c.max_speed[0] + c.max_speed[1] + c.max_speed[2]
+        for k, c in enumerate(site.cranes)
+    )
+    deadline = time.perf_counter() + config.budget_s
+    current = second
+    tried = 0
+    while time.perf_counter() < deadline and tried < 200:
+        tried += 1
+        t, q, loaded = _timed_samples(site, [first, current], speed, 2 * config.delta_m)
+        ok, _, bad = certify_timed(checker, q, loaded, radius)
+        if ok:
+            return current, ""
+        t_bad = t[int(np.argmax(bad))]
+        traj = current.trajectory
+        # hold at the last waypoint reached before the conflict (its start if none)
+        i = int(
+            np.clip(np.searchsorted(traj.times, t_bad, side="right") - 1, 0, len(traj.times) - 1)
+        )
+        if i > 0 and np.allclose(traj.waypoints[i], traj.waypoints[i - 1]):
+            i -= 1  # already waiting there: wait at the waypoint before instead
+        wait = 2.0
+        current = _delayed(current, i, wait)
+    return None, "no waiting schedule keeps the cranes apart within the budget"
+
+
+def _delayed(r: LiftResult, index: int, wait: float) -> LiftResult:
+    traj: Trajectory = r.trajectory.with_wait(index, wait)
+    t_at = r.trajectory.times[index]
+    shift = lambda x: x + wait if x >= t_at - 1e-9 else x  # noqa: E731
+    return dataclasses.replace(
+        r, trajectory=traj, t_pick=shift(r.t_pick), t_release=shift(r.t_release)
+    )
+
+
+def sample_result(r: LiftResult, dt: float, duration: float) -> tuple[np.ndarray, ...]:
+    """Time stamps, q, actions and loaded flags of a lift on the plan's clock."""
+    traj = r.trajectory
+    t = np.unique(
+        np.concatenate(
+            [np.arange(0.0, duration, dt), [duration], traj.times, [r.t_pick, r.t_release]]
+        )
+    )
+    q, v = traj.sample(t)
+    action = np.clip(v / traj.v_max, -1.0, 1.0)
+    loaded = (t >= r.t_pick - 1e-9) & (t < r.t_release - 1e-9)
+    return t, q, action, loaded
+
+
+def to_lift_plan(site: Site, results: list[LiftResult], method: str, dt: float = 0.5) -> LiftPlan:
+    """Planned lifts as a ``liftpath-plan/1`` plan (metrics filled in by ``evaluate``)."""
+    duration = max(r.trajectory.duration for r in results)
+    tracks = []
+    for r in results:
+        t, q, action, loaded = sample_result(r, dt, duration)
+        tracks.append(
+            CraneTrack(
+                crane=r.crane,
+                module=r.module,
+                t=t,
+                q=q,
+                action=action,
+                loaded=loaded,
+                events=(Event("pick", r.t_pick, r.module), Event("release", r.t_release, r.module)),
+            )
+        )
+    return LiftPlan(site=site.name, method=method, dt=dt, cranes=tuple(tracks))
+
+
+def verify(site: Site, plan: LiftPlan) -> str:
+    """'' if the plan's clearance timeline keeps every rule, else what is wrong."""
+    timeline = clearance_timeline(scene_for_plan(site, plan), plan)
+    if not timeline.external_ok.all():
+        k, i = np.argwhere(~timeline.external_ok)[0]
+        return f"clearance timeline: {timeline.crane_ids[k]} breaks the clearance rule at t={timeline.t[i]:.1f} s"
+    if timeline.internal_ok.size and not timeline.internal_ok.all():
+        _, i = np.argwhere(~timeline.internal_ok)[0]
+        return f"clearance timeline: cranes closer than the rule at t={timeline.t[i]:.1f} s"
+    return ""

@@ -1,0 +1,248 @@
+"""One lift, leg by leg: what every planner is asked to solve and how its paths become a lift.
+
+A lift of module m by crane k, from the crane's configuration q_start:
+
+1. travel empty from q_start to the pre-pick configuration (over the pick point, the load's bottom
+   just above the top of the approach corridor): a planner's job;
+2. lower the empty hook onto the pick point, pick, hoist back to pre-pick (vertical, certified by
+   swept boxes);
+3. travel loaded from pre-pick to pre-place: a planner's job;
+4. lower the module into place and release it (vertical, swept boxes).
+
+Travel legs are planned with the modules waiting on the trucks as obstacles (the own one too while
+the hook is empty) and every other crane at rest; each planner's path is shortened (every shortcut
+certified) and certified again before it is kept. A leg that finds no certified path within its
+time budget fails the lift: no lift is ever returned through an obstacle.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from liftpath.crane.kinematics import hook_point_for, inverse_kinematics
+from liftpath.plan.certificate import Certificate, Checker, certify_descent, certify_path
+from liftpath.plan.timing import Trajectory, concat, time_path, unwrap_path, wrap
+from liftpath.site.model import Crane, Site
+
+
+@dataclass(frozen=True)
+class PlanConfig:
+    """Every knob of the classical planners, in one place."""
+
+    budget_s: float = 5.0
+    """wall-clock budget of one lift, all its legs together [s]"""
+    seed: int = 0
+    """seed of the sampling planners and the GA"""
+    delta_m: float = 0.25
+    """largest displacement bound between two certificate samples [m]"""
+    astar_resolution: tuple[float, float, float] = (3.0, 2.0, 2.5)
+    """A* grid: slew [deg], trolley [m], hook depth [m]"""
+    astar_clearance_weight: float = 2.0
+    """A* cost per metre of clearance missing below ``astar_clearance_soft_m`` [s/m]"""
+    astar_clearance_soft_m: float = 3.0
+    """clearance margin [m] under which A* pays its clearance penalty"""
+    rrt_planner: str = "rrtstar"
+    """rrtstar, rrtconnect or informed (Informed RRT*)"""
+    ga_population: int = 40
+    """individuals per generation"""
+    ga_generations: int = 60
+    """generations at most (the budget may end it sooner)"""
+    ga_waypoints: int = 4
+    """free waypoints between the leg's ends"""
+    ga_mutation_sigma: float = 0.15
+    """mutation step as a fraction of each axis's range"""
+    ga_crossover: float = 0.8
+    """probability of blend crossover"""
+    ga_weights: tuple[float, float, float, float] = (1.0, 0.2, 50.0, 2.0)
+    """fitness weights: time [1/s], energy [1/MJ], clearance penalty [1/m], smoothness [1/rad]"""
+
+
+@dataclass
+class LegProblem:
+    """One travel leg for a planner: crane k from q_from to q_to in the checker's scene."""
+
+    checker: Checker
+    k: int
+    q_from: np.ndarray
+    q_to: np.ndarray
+    deadline: float
+    config: PlanConfig
+
+    @property
+    def crane(self) -> Crane:
+        return self.checker.scene.site.cranes[self.k]
+
+    def bounds(self) -> np.ndarray:
+        """(3, 2) lower and upper bounds of (slew, trolley, hook depth)."""
+        c = self.crane
+        return np.array([[-np.pi, np.pi], list(c.trolley_range), list(c.hook_range)])
+
+    def margins(self, q: np.ndarray) -> np.ndarray:
+        """(B,) least rule margin [m] at configurations q (B, 3); -inf out of range."""
+        m = self.checker.margins(self.k, np.asarray(q, float))
+        return np.where(self.checker.in_range(self.k, q), m, -np.inf)
+
+    def certify(self, path: np.ndarray) -> Certificate:
+        return certify_path(self.checker, self.k, np.asarray(path, float), self.config.delta_m)
+
+    def time_left(self) -> float:
+        return self.deadline - time.perf_counter()
+
+
+LegPlanner = Callable[[LegProblem], np.ndarray | None]
+
+
+def shortcut(problem: LegProblem, path: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Shorten a certified path by certified shortcuts (random pairs, then greedy), in budget."""
+    path = unwrap_path(path)
+    for _ in range(30):
+        if len(path) <= 2 or problem.time_left() <= 0:
+            break
+        i, j = sorted(rng.choice(len(path), 2, replace=False))
+        if j - i < 2:
+            continue
+        if problem.certify(path[[i, j]]).ok:
+            path = np.concatenate([path[: i + 1], path[j:]])
+    return path
+
+
+@dataclass(frozen=True)
+class LiftPoints:
+    q_pick: np.ndarray
+    q_place: np.ndarray
+    pre_pick: np.ndarray
+    pre_place: np.ndarray
+
+
+def lift_points(site: Site, crane: Crane, module_id: str) -> LiftPoints:
+    """Pick and place configurations and the pre-pick and pre-place ones over them."""
+    m = site.module(module_id)
+    rules = site.rules
+
+    def pre(pose: object, q: np.ndarray) -> np.ndarray:
+        bottom = pose.position[2] + rules.corridor_height_m + 0.05
+        hook_z = bottom + m.size[2] + crane.geometry.rigging_height
+        h = max(crane.hook_range[0], crane.jib_height - hook_z)
+        return np.array([q[0], q[1], min(h, q[2])])
+
+    q_pick = inverse_kinematics(crane, hook_point_for(crane, m, m.pick))
+    q_place = inverse_kinematics(crane, hook_point_for(crane, m, m.place))
+    return LiftPoints(q_pick, q_place, pre(m.pick, q_pick), pre(m.place, q_place))
+
+
+@dataclass
+class LiftResult:
+    """A lift's timed trajectory (or why there is none) and what it cost to find."""
+
+    crane: str
+    module: str
+    ok: bool
+    trajectory: Trajectory | None = None
+    t_pick: float = 0.0
+    t_release: float = 0.0
+    reason: str = ""
+    planning_time_s: float = 0.0
+    path_length: float = 0.0
+    """of the hook [m], along both travel legs and the approaches"""
+    min_external_m: float = float("inf")
+    min_internal_m: float = float("inf")
+    stats: dict = field(default_factory=dict)
+
+
+def plan_lift(
+    site: Site,
+    k: int,
+    module_id: str,
+    q_start: np.ndarray,
+    checkers: tuple[Checker, Checker],
+    planner: LegPlanner,
+    config: PlanConfig,
+) -> LiftResult:
+    """Plan crane k's lift of ``module_id`` from q_start. ``checkers``: the empty leg's scene and
+    the loaded leg's scene (see ``liftpath.plan.coordinate``)."""
+    t0 = time.perf_counter()
+    crane = site.cranes[k]
+    pts = lift_points(site, crane, module_id)
+    rng = np.random.default_rng(config.seed)
+    result = LiftResult(crane.id, module_id, False)
+    paths = []
+    checks = [
+        (checkers[0], q_start, pts.pre_pick, 0.45),
+        (checkers[1], pts.pre_pick, pts.pre_place, 1.0),
+    ]
+    approaches = [
+        certify_descent(checkers[0], k, pts.pre_pick, pts.q_pick, 0),
+        certify_descent(checkers[1], k, pts.pre_pick, pts.q_pick, 0),
+        certify_descent(checkers[1], k, pts.pre_place, pts.q_place, 1),
+    ]
+    for name, cert in zip(("empty approach", "pick hoist", "set-down"), approaches, strict=True):
+        if not cert.ok:
+            result.reason = f"{name}: {cert.reason}"
+            result.planning_time_s = time.perf_counter() - t0
+            return result
+    certs = []
+    for checker, qa, qb, share in checks:
+        left = config.budget_s - (time.perf_counter() - t0)
+        deadline = time.perf_counter() + share * left
+        problem = LegProblem(
+            checker, k, np.asarray(qa, float), np.asarray(qb, float), deadline, config
+        )
+        ends = problem.margins(np.stack([qa, qb]))
+        if ends[0] < 0 or ends[1] < 0:
+            result.reason = "a leg starts or ends in breach of a rule"
+            break
+        path = planner(problem)
+        if path is None:
+            result.reason = "no certified path within the budget"
+            break
+        path = shortcut(problem, path, rng)
+        cert = problem.certify(path)
+        if not cert.ok:  # a planner's path must pass the certificate as a whole
+            result.reason = f"path not certified: {cert.reason}"
+            break
+        paths.append(unwrap_path(path))
+        certs.append(cert)
+    result.planning_time_s = time.perf_counter() - t0
+    if len(paths) < 2:
+        return result
+    legs = [
+        time_path(crane, paths[0]),
+        time_path(crane, np.stack([pts.pre_pick, pts.q_pick])),
+        time_path(crane, np.stack([pts.q_pick, pts.pre_pick])),
+        time_path(crane, paths[1]),
+        time_path(crane, np.stack([pts.pre_place, pts.q_place])),
+    ]
+    traj = concat(legs)
+    ends = np.cumsum([leg.duration for leg in legs])
+    result.ok = True
+    result.trajectory = traj
+    result.t_pick, result.t_release = float(ends[1]), float(ends[4])
+    result.path_length = hook_length(crane, traj.waypoints)
+    result.min_external_m = min(c.min_external for c in certs)  # travel (rule: 0.6 m)
+    result.min_internal_m = min(c.min_internal for c in certs + approaches)
+    result.stats["approach_min_clearance_m"] = min(c.min_external for c in approaches)
+    result.stats = {
+        "waypoints": len(traj.waypoints),
+        "states_checked": sum(c.samples for c in certs),
+    }
+    return result
+
+
+def hook_length(crane: Crane, waypoints: np.ndarray, per_segment: int = 20) -> float:
+    """Length [m] of the hook's path along straight segments in q between waypoints."""
+    s = np.linspace(0, 1, per_segment + 1)[:, None]
+    total = 0.0
+    for a, b in zip(waypoints[:-1], waypoints[1:], strict=True):
+        q = a + s * (b - a)
+        x = q[:, 1] * np.cos(q[:, 0])
+        y = q[:, 1] * np.sin(q[:, 0])
+        pts = np.stack([x, y, -q[:, 2]], -1)
+        total += float(np.linalg.norm(np.diff(pts, axis=0), axis=-1).sum())
+    return total
+
+
+__all__ = ["LegProblem", "LiftResult", "PlanConfig", "lift_points", "plan_lift", "wrap"]

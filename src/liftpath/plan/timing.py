@@ -1,0 +1,170 @@
+"""Time parameterisation: paths in q = (slew, trolley, hook depth) to timed trajectories.
+
+Every move is a trapezoidal velocity profile (accelerate at the limit, cruise at most at top
+speed, brake at the limit; a triangle where the move is too short to reach top speed). Along a
+path the crane stops at every waypoint, and within a segment the three axes are synchronised: one
+path parameter s goes from 0 to 1 on a trapezoid whose speed and acceleration limits are the
+tightest of the axes' (v_i / |Δq_i|, a_i / |Δq_i|), so all three start and arrive together, no
+axis exceeds its limits, and q moves on the straight segment between the waypoints: exactly the
+motion the certificate checked.
+
+``lower_bound_time`` is the reference of every benchmark table: a lift's time when each axis runs
+at its limits with no obstacles, the axes in parallel.
+
+>>> traj = time_path(crane, path)          # path (k, 3)
+>>> q, v = traj.sample(np.arange(0, traj.duration, 0.5))
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from liftpath.site.model import Crane
+
+
+def wrap(angle: np.ndarray | float) -> np.ndarray | float:
+    """Angle wrapped to [-π, π)."""
+    return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
+
+
+def trapezoid_time(distance: float, v_max: float, a_max: float) -> float:
+    """Least time [s] to move ``distance`` from rest to rest under a speed and acceleration limit."""
+    d = abs(float(distance))
+    if d == 0.0:
+        return 0.0
+    if d <= v_max * v_max / a_max:  # triangle: top speed never reached
+        return 2.0 * math.sqrt(d / a_max)
+    return d / v_max + v_max / a_max
+
+
+def steps(q_from: np.ndarray, q_to: np.ndarray) -> np.ndarray:
+    """Per-axis change (3,) from q_from to q_to, the slew the short way round."""
+    d = np.asarray(q_to, float) - np.asarray(q_from, float)
+    d[0] = float(wrap(d[0]))
+    return d
+
+
+def move_time(crane: Crane, q_from: np.ndarray, q_to: np.ndarray) -> float:
+    """Least time [s] of one rest-to-rest move, axes in parallel, each at its limits."""
+    d = steps(q_from, q_to)
+    return max(trapezoid_time(d[i], crane.max_speed[i], crane.max_accel[i]) for i in range(3))
+
+
+def lower_bound_time(
+    crane: Crane, q_start: np.ndarray, q_pick: np.ndarray, q_place: np.ndarray
+) -> float:
+    """The time-optimal lower bound of a lift [s]: the pick leg (start to pick) then the place leg
+    (pick to place), each axis trapezoidal at its limits, the axes in parallel, no obstacles.
+
+    >>> lower_bound_time(site.crane("TC1"), start, pick, place)
+    """
+    return move_time(crane, q_start, q_pick) + move_time(crane, q_pick, q_place)
+
+
+def sync_limits(delta: np.ndarray, v_max: np.ndarray, a_max: np.ndarray) -> tuple[float, float]:
+    """Speed and acceleration limits [1/s, 1/s²] of the path parameter s in [0, 1] of a straight
+    move q = q_a + s Δ: the tightest axis sets each (every axis stays within its own limits)."""
+    d = np.abs(np.asarray(delta, float))
+    moving = d > 1e-12
+    if not moving.any():
+        return math.inf, math.inf
+    return float(np.min(v_max[moving] / d[moving])), float(np.min(a_max[moving] / d[moving]))
+
+
+def sync_time(delta: np.ndarray, v_max: np.ndarray, a_max: np.ndarray) -> float:
+    """Time [s] of a straight, synchronised rest-to-rest move by ``delta`` (3,)."""
+    sigma, alpha = sync_limits(delta, v_max, a_max)
+    return 0.0 if math.isinf(sigma) else trapezoid_time(1.0, sigma, alpha)
+
+
+def _path_parameter(
+    sigma: float, alpha: float, T: float, t: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """s(t) and ds/dt of the trapezoid from 0 to 1 in time T under (sigma, alpha)."""
+    t = np.clip(t, 0.0, T)
+    ta = min(sigma / alpha, 0.5 * T)
+    peak = alpha * ta
+    acc, dec = t < ta, t > T - ta
+    s = np.where(acc, 0.5 * alpha * t * t, peak * (t - 0.5 * ta))
+    ds = np.where(acc, alpha * t, peak)
+    tb = T - t
+    s = np.where(dec, 1.0 - 0.5 * alpha * tb * tb, s)
+    ds = np.where(dec, alpha * tb, ds)
+    return np.clip(s, 0.0, 1.0), ds
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """A timed path: rest-to-rest synchronised trapezoids between waypoints, holds allowed."""
+
+    waypoints: np.ndarray  # (k, 3) q at each waypoint (slew unwrapped, so steps are explicit)
+    times: np.ndarray  # (k,) arrival time at each waypoint [s]; equal q, later time = a wait
+    v_max: np.ndarray  # (3,)
+    a_max: np.ndarray  # (3,)
+
+    @property
+    def duration(self) -> float:
+        return float(self.times[-1])
+
+    def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """q (T, 3) (slew wrapped) and velocity (T, 3) at times t; at rest outside [0, duration]."""
+        t = np.asarray(t, float)
+        q = np.repeat(self.waypoints[-1][None], len(t), 0).astype(float)
+        v = np.zeros((len(t), 3))
+        seg = np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, len(self.times) - 1)
+        for i in range(len(self.times) - 1):
+            mask = seg == i
+            d = self.waypoints[i + 1] - self.waypoints[i]
+            if not mask.any() or not np.any(d):
+                q[mask] = self.waypoints[i]
+                continue
+            sigma, alpha = sync_limits(d, self.v_max, self.a_max)
+            T = self.times[i + 1] - self.times[i]
+            s, ds = _path_parameter(sigma, alpha, T, t[mask] - self.times[i])
+            q[mask] = self.waypoints[i] + s[:, None] * d
+            v[mask] = ds[:, None] * d
+        q[t < self.times[0]] = self.waypoints[0]
+        q[:, 0] = wrap(q[:, 0])
+        return q, v
+
+    def with_wait(self, index: int, wait: float) -> Trajectory:
+        """The same path with a hold of ``wait`` seconds at waypoint ``index``."""
+        wp = np.insert(self.waypoints, index + 1, self.waypoints[index], 0)
+        times = np.insert(self.times, index + 1, self.times[index])
+        times[index + 1 :] += wait
+        return Trajectory(wp, times, self.v_max, self.a_max)
+
+
+def unwrap_path(path: np.ndarray) -> np.ndarray:
+    """A path (k, 3) with each slew step the short way round (slew may leave [-π, π))."""
+    path = np.array(path, float)
+    for i in range(1, len(path)):
+        path[i, 0] = path[i - 1, 0] + wrap(path[i, 0] - path[i - 1, 0])
+    return path
+
+
+def time_path(crane: Crane, path: np.ndarray, start_time: float = 0.0) -> Trajectory:
+    """The timed trajectory of a path (k, 3): rest to rest at each waypoint, axes synchronised."""
+    wp = unwrap_path(path)
+    v_max, a_max = np.asarray(crane.max_speed, float), np.asarray(crane.max_accel, float)
+    times = [start_time]
+    for i in range(1, len(wp)):
+        times.append(times[-1] + sync_time(wp[i] - wp[i - 1], v_max, a_max))
+    keep = np.r_[True, np.diff(times) > 1e-9]  # drop repeated waypoints
+    return Trajectory(wp[keep], np.asarray(times)[keep], v_max, a_max)
+
+
+def concat(parts: list[Trajectory]) -> Trajectory:
+    """Trajectories one after the other (each starts where the last one ends)."""
+    wp, times, t0 = [parts[0].waypoints[:1]], [np.zeros(1)], 0.0
+    for p in parts:
+        shift = 2 * np.pi * round((wp[-1][-1, 0] - p.waypoints[0, 0]) / (2 * np.pi))
+        w = p.waypoints.copy()
+        w[:, 0] += shift  # keep the slew continuous
+        wp.append(w[1:])
+        times.append(t0 + p.times[1:] - p.times[0])
+        t0 = times[-1][-1] if len(times[-1]) else t0
+    return Trajectory(np.concatenate(wp), np.concatenate(times), parts[0].v_max, parts[0].a_max)
