@@ -51,7 +51,7 @@ def _batched(scene: object, q: jax.Array, loaded: jax.Array) -> tuple[jax.Array,
 _clearances = jax.jit(_batched)
 
 
-BUCKETS = (256, 4096, 32768)
+BUCKETS = (1, 256, 4096, 32768)
 """batch sizes the clearance query is compiled for (larger batches go in pieces)"""
 OBSTACLE_PAD = 32
 """obstacle counts are padded to a multiple of this, so that every leg's scene shares one
@@ -109,7 +109,8 @@ def reach_radius(scene: Scene, k: int, loaded: bool) -> float:
 class Checker:
     """Clearances of one scene for batches of configurations of every crane.
 
-    ``q_rest`` (n, 3) holds the cranes that do not move; ``loaded`` (n,) their loads.
+    ``q_rest`` (n, 3) holds the cranes that do not move, or (R, n, 3) several poses of them (the
+    moving crane must then keep the rules against each); ``loaded`` (n,) their loads.
     """
 
     scene: Scene
@@ -123,11 +124,24 @@ class Checker:
         r = self.scene.site.rules
         return r.min_clearance_m, r.min_crane_separation_m
 
+    @property
+    def rests(self) -> np.ndarray:
+        """(R, n, 3) the poses of the cranes at rest."""
+        q = np.asarray(self.q_rest, float)
+        return q[None] if q.ndim == 2 else q
+
     def full(self, k: int, q: np.ndarray) -> np.ndarray:
-        """Configurations (B, n, 3) with crane k at q (B, 3), the others at rest."""
-        out = np.repeat(self.q_rest[None].astype(float), len(q), 0)
-        out[:, k] = q
+        """Configurations (R·B, n, 3) with crane k at q (B, 3), the others at each rest pose."""
+        out = np.repeat(self.rests, len(q), 0)
+        out[:, k] = np.tile(q, (len(self.rests), 1))
         return out
+
+    def query_moving(self, k: int, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """External (B, n) and internal (B, pairs) clearances with crane k at q (B, 3), the least
+        over the rest poses."""
+        ext, inn = self.query(self.full(k, q))
+        r = len(self.rests)
+        return ext.reshape(r, len(q), -1).min(0), inn.reshape(r, len(q), -1).min(0)
 
     def query(self, q_all: np.ndarray, loaded: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
         """External (B, n) and internal (B, pairs) clearances at configurations (B, n, 3)."""
@@ -155,11 +169,11 @@ class Checker:
     def warm_up(self) -> None:
         """Compile the query for every batch size (outside any planner's clock)."""
         for size in BUCKETS:
-            self.query(np.repeat(self.q_rest[None], size, 0))
+            self.query(np.repeat(self.rests[:1], size, 0))
 
     def margins(self, k: int, q: np.ndarray) -> np.ndarray:
         """(B,) least margin of crane k at q (B, 3) over its clearance and separation rules."""
-        ext, inn = self.query(self.full(k, q))
+        ext, inn = self.query_moving(k, q)
         clr, sep = self.rules
         m = ext[:, k] - clr
         if inn.shape[1]:
@@ -177,9 +191,10 @@ def displacement(r: float, dq: np.ndarray) -> np.ndarray:
     return r * np.abs(dq[..., 0]) + np.abs(dq[..., 1]) + np.abs(dq[..., 2])
 
 
-def corridor_risk(scene: Scene, k: int, q: np.ndarray, reach: np.ndarray) -> np.ndarray:
+def corridor_risk(scene: Scene, k: int, q: np.ndarray) -> np.ndarray:
     """(B-1,) the load's turn in a corridor (half-diagonal × π/2) where a step of a loaded crane k
-    between consecutive samples q (B, 3) may enter one of its corridors, else 0."""
+    between consecutive samples q (B, 3) may enter one of its corridors, else 0: the hook moves
+    in plan by at most r_max |Δslew| + |Δtrolley| and the load's bottom by |Δhook|."""
     p = scene.arrays
     crane = scene.site.cranes[k]
     rules = scene.site.rules
@@ -196,8 +211,10 @@ def corridor_risk(scene: Scene, k: int, q: np.ndarray, reach: np.ndarray) -> np.
     bottom = hook[:, 2] - crane.geometry.rigging_height - size[2]
     plan = np.linalg.norm(hook[:, None, :2] - cor[None, :, :2], axis=-1)  # (B, 2)
     above = bottom[:, None] - cor[None, :, 2]
-    near = np.minimum(plan[:-1], plan[1:]) - reach[:, None] <= rules.corridor_radius_m
-    low = np.minimum(above[:-1], above[1:]) - reach[:, None] < rules.corridor_height_m
+    dq = np.abs(np.diff(q, axis=0))
+    moved = crane.trolley_range[1] * dq[:, 0] + dq[:, 1]
+    near = np.minimum(plan[:-1], plan[1:]) - moved[:, None] <= rules.corridor_radius_m
+    low = np.minimum(above[:-1], above[1:]) - dq[:, 2:3] < rules.corridor_height_m
     risky = np.any(near & low, -1)
     return np.where(risky, math.hypot(size[0] / 2, size[1] / 2) * math.pi / 2, 0.0)
 
@@ -241,11 +258,11 @@ def certify_path(
     total = 0
     clr, sep = checker.rules
     for level in range(refine + 1):
-        ext, inn = checker.query(checker.full(k, q))
+        ext, inn = checker.query_moving(k, q)
         total += len(q)
         d = displacement(r, np.diff(q, axis=0))
         if loaded:
-            d = d + corridor_risk(checker.scene, k, q, d)
+            d = d + corridor_risk(checker.scene, k, q)
         values = [(ext[:, k], clr)] + [(inn[:, p], sep) for p in range(inn.shape[1])]
         bad_state = np.zeros(len(q), bool)
         bad_step = np.zeros(len(q) - 1, bool)
@@ -333,10 +350,8 @@ def certify_descent(
     its pick (corridor 0) or place (1) point, by swept boxes; the other cranes at rest."""
     if abs(q_top[0] - q_bottom[0]) > 1e-9 or abs(q_top[1] - q_bottom[1]) > 1e-9:
         raise ValueError("certify_descent: a descent moves the hook only")
-    top, bottom = checker.full(k, q_top[None])[0], checker.full(k, q_bottom[None])[0]
-    d_hang, d_load, d_int = (
-        float(x)
-        for x in _descent_jit(
+    found = [
+        _descent_jit(
             checker.scene.arrays,
             k,
             jnp.asarray(top, jnp.float32),
@@ -344,7 +359,11 @@ def certify_descent(
             jnp.asarray(checker.loaded),
             corridor,
         )
-    )
+        for top, bottom in zip(
+            checker.full(k, q_top[None]), checker.full(k, q_bottom[None]), strict=True
+        )
+    ]
+    d_hang, d_load, d_int = (min(float(x[i]) for x in found) for i in range(3))
     rules = checker.scene.site.rules
     ok = (
         d_hang >= rules.min_clearance_m - ROUNDING
@@ -379,7 +398,8 @@ def certify_timed(
     d = sum(displacement(radius[i], dq[:, i]) for i in range(q.shape[1]))
     for i in range(q.shape[1]):
         if loaded[:, i].any():
-            d = d + corridor_risk(checker.scene, i, q[:, i], displacement(radius[i], dq[:, i]))
+            carried = loaded[:-1, i] | loaded[1:, i]
+            d = d + np.where(carried, corridor_risk(checker.scene, i, q[:, i]), 0.0)
     sep = checker.rules[1]
     c = inn.min(1)
     bad = (0.5 * (c[:-1] + c[1:] - d) < sep) | (c[:-1] < sep) | (c[1:] < sep)

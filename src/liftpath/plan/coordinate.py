@@ -3,11 +3,12 @@
 One lift: the crane plans around the others standing at their start configurations.
 
 Two lifts at once, prioritised in space-time: the first crane plans its lift with the second
-standing at its start; the second plans its path with the first at its start, then its timing is
+standing at its start; the second plans its path clear of the first standing both at its start
+and where its lift ends (so that waiting is always a way out), then its timing is
 planned around the first crane's timed trajectory as a moving obstacle (path-velocity
-decomposition): it waits at waypoints (its start, or a waypoint before the conflict) until the
-internal clearance rule (``min_crane_separation_m``) holds, certified along the whole timed motion
-of both cranes (``certify_timed``). A module that has been set down is an obstacle to the other
+decomposition): it waits at its start for the shortest delay (bisection between no wait and the
+first crane's whole lift) with which the internal clearance rule (``min_crane_separation_m``)
+holds, certified along the whole timed motion of both cranes (``certify_timed``). A module that has been set down is an obstacle to the other
 crane, and so are the modules still waiting on the trucks.
 
 Every plan's clearance timeline is re-computed by ``liftplan.clearance_timeline`` before it is
@@ -94,7 +95,16 @@ def plan_lifts(
         pts = lift_points(site, site.cranes[k], m)
         bounds[m] = lower_bound_time(site.cranes[k], start[k], pts.q_pick, pts.q_place)
         placed = tuple(order[:n_done])
-        checkers = _checkers(site, tuple(order), k, start, placed)
+        rest = start
+        if results:  # the cranes already planned, at their starts and where their lifts end
+            end = start.copy()
+            for r in results:
+                if r.ok:
+                    end[site.crane_index(r.crane)] = r.trajectory.sample([r.trajectory.duration])[
+                        0
+                    ][0]
+            rest = np.stack([start, end])
+        checkers = _checkers(site, tuple(order), k, rest, placed)
         cfg = dataclasses.replace(config, seed=config.seed + 7919 * n_done)
         results.append(plan_lift(site, k, m, start[k], checkers, planner, cfg))
     if not all(r.ok for r in results):
@@ -152,25 +162,31 @@ def schedule_second(
         for k, c in enumerate(site.cranes)
     )
     deadline = time.perf_counter() + config.budget_s
-    current = second
-    tried = 0
-    while time.perf_counter() < deadline and tried < 200:
-        tried += 1
-        t, q, loaded = _timed_samples(site, [first, current], speed, 2 * config.delta_m)
-        ok, _, bad = certify_timed(checker, q, loaded, radius)
-        if ok:
-            return current, ""
-        t_bad = t[int(np.argmax(bad))]
-        traj = current.trajectory
-        # hold at the last waypoint reached before the conflict (its start if none)
-        i = int(
-            np.clip(np.searchsorted(traj.times, t_bad, side="right") - 1, 0, len(traj.times) - 1)
+
+    def passes(delay: float) -> LiftResult | None:
+        current = _delayed(second, 0, delay) if delay > 0 else second
+        _, q, loaded = _timed_samples(site, [first, current], speed, 2 * config.delta_m)
+        return current if certify_timed(checker, q, loaded, radius)[0] else None
+
+    best = passes(0.0)
+    if best is not None:
+        return best, ""
+    t_first = first.trajectory.duration
+    best = passes(t_first)
+    if best is None:
+        return None, (
+            "the second crane's path is blocked by the first crane at rest, or its start is in "
+            "the first crane's way"
         )
-        if i > 0 and np.allclose(traj.waypoints[i], traj.waypoints[i - 1]):
-            i -= 1  # already waiting there: wait at the waypoint before instead
-        wait = 2.0
-        current = _delayed(current, i, wait)
-    return None, "no waiting schedule keeps the cranes apart within the budget"
+    lo, hi = 0.0, t_first  # fails at lo, passes at hi
+    while hi - lo > 2.0 and time.perf_counter() < deadline:
+        mid = 0.5 * (lo + hi)
+        found = passes(mid)
+        if found is None:
+            lo = mid
+        else:
+            hi, best = mid, found
+    return best, ""
 
 
 def _delayed(r: LiftResult, index: int, wait: float) -> LiftResult:

@@ -29,6 +29,10 @@ from liftpath.plan.timing import Trajectory, concat, time_path, unwrap_path, wra
 from liftpath.site.model import Crane, Site
 
 
+PRE_APPROACH_M = 0.3
+"""height of the load's bottom above the top of the approach corridor at pre-pick and pre-place"""
+
+
 @dataclass(frozen=True)
 class PlanConfig:
     """Every knob of the classical planners, in one place."""
@@ -47,9 +51,9 @@ class PlanConfig:
     """clearance margin [m] under which A* pays its clearance penalty"""
     rrt_planner: str = "rrtstar"
     """rrtstar, rrtconnect or informed (Informed RRT*)"""
-    ga_population: int = 40
+    ga_population: int = 24
     """individuals per generation"""
-    ga_generations: int = 60
+    ga_generations: int = 40
     """generations at most (the budget may end it sooner)"""
     ga_waypoints: int = 4
     """free waypoints between the leg's ends"""
@@ -89,6 +93,12 @@ class LegProblem:
     def certify(self, path: np.ndarray) -> Certificate:
         return certify_path(self.checker, self.k, np.asarray(path, float), self.config.delta_m)
 
+    def unwrapped_ends(self) -> tuple[np.ndarray, np.ndarray]:
+        """q_from and q_to with the slew of q_to the short way round from q_from's."""
+        b = np.array(self.q_to, float)
+        b[0] = self.q_from[0] + float(wrap(b[0] - self.q_from[0]))
+        return np.array(self.q_from, float), b
+
     def time_left(self) -> float:
         return self.deadline - time.perf_counter()
 
@@ -124,7 +134,7 @@ def lift_points(site: Site, crane: Crane, module_id: str) -> LiftPoints:
     rules = site.rules
 
     def pre(pose: object, q: np.ndarray) -> np.ndarray:
-        bottom = pose.position[2] + rules.corridor_height_m + 0.05
+        bottom = pose.position[2] + rules.corridor_height_m + PRE_APPROACH_M
         hook_z = bottom + m.size[2] + crane.geometry.rigging_height
         h = max(crane.hook_range[0], crane.jib_height - hook_z)
         return np.array([q[0], q[1], min(h, q[2])])
