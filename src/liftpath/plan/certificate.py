@@ -374,7 +374,8 @@ def certify_descent(
         ""
         if ok
         else (
-            f"approach not clear: rope/hook {d_hang:.2f} m, load {d_load:.2f} m, cranes {d_int:.2f} m"
+            f"approach not clear: rope/hook {d_hang:.2f} m, load {d_load:.2f} m, "
+            f"cranes {d_int:.2f} m"
         )
     )
     return Certificate(ok, min(d_hang, d_load), d_int, 1, reason)

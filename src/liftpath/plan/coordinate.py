@@ -8,8 +8,9 @@ and where its lift ends (so that waiting is always a way out), then its timing i
 planned around the first crane's timed trajectory as a moving obstacle (path-velocity
 decomposition): it waits at its start for the shortest delay (bisection between no wait and the
 first crane's whole lift) with which the internal clearance rule (``min_crane_separation_m``)
-holds, certified along the whole timed motion of both cranes (``certify_timed``). A module that has been set down is an obstacle to the other
-crane, and so are the modules still waiting on the trucks.
+holds, certified along the whole timed motion of both cranes (``certify_timed``). A module that
+has been set down is an obstacle to the other crane, and so are the modules still waiting on the
+trucks.
 
 Every plan's clearance timeline is re-computed by ``liftplan.clearance_timeline`` before it is
 returned; a lift that fails any check is reported as failed, never returned as a path.
@@ -229,6 +230,13 @@ def to_lift_plan(site: Site, results: list[LiftResult], method: str, dt: float =
                 events=(Event("pick", r.t_pick, r.module), Event("release", r.t_release, r.module)),
             )
         )
+    from liftpath.plan.methods import standing_track
+
+    moving = {r.crane for r in results}
+    t_all = np.unique(np.concatenate([tr.t for tr in tracks]))
+    tracks += [standing_track(c, None, t_all) for c in site.cranes if c.id not in moving]
+    order = [c.id for c in site.cranes]
+    tracks.sort(key=lambda tr: order.index(tr.crane))
     return LiftPlan(site=site.name, method=method, dt=dt, cranes=tuple(tracks))
 
 
@@ -237,7 +245,8 @@ def verify(site: Site, plan: LiftPlan) -> str:
     timeline = clearance_timeline(scene_for_plan(site, plan), plan)
     if not timeline.external_ok.all():
         k, i = np.argwhere(~timeline.external_ok)[0]
-        return f"clearance timeline: {timeline.crane_ids[k]} breaks the clearance rule at t={timeline.t[i]:.1f} s"
+        crane = timeline.crane_ids[k]
+        return f"clearance timeline: {crane} breaks the clearance rule at t={timeline.t[i]:.1f} s"
     if timeline.internal_ok.size and not timeline.internal_ok.all():
         _, i = np.argwhere(~timeline.internal_ok)[0]
         return f"clearance timeline: cranes closer than the rule at t={timeline.t[i]:.1f} s"

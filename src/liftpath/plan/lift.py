@@ -17,6 +17,7 @@ time budget fails the lift: no lift is ever returned through an obstacle.
 
 from __future__ import annotations
 
+import itertools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -27,7 +28,6 @@ from liftpath.crane.kinematics import hook_point_for, inverse_kinematics
 from liftpath.plan.certificate import Certificate, Checker, certify_descent, certify_path
 from liftpath.plan.timing import Trajectory, concat, time_path, unwrap_path, wrap
 from liftpath.site.model import Crane, Site
-
 
 PRE_APPROACH_M = 0.3
 """height of the load's bottom above the top of the approach corridor at pre-pick and pre-place"""
@@ -181,7 +181,7 @@ def plan_lift(
     result = LiftResult(crane.id, module_id, False)
     paths = []
     checks = [
-        (checkers[0], q_start, pts.pre_pick, 0.45),
+        (checkers[0], q_start, pts.pre_pick, 0.5),
         (checkers[1], pts.pre_pick, pts.pre_place, 1.0),
     ]
     approaches = [
@@ -246,7 +246,7 @@ def hook_length(crane: Crane, waypoints: np.ndarray, per_segment: int = 20) -> f
     """Length [m] of the hook's path along straight segments in q between waypoints."""
     s = np.linspace(0, 1, per_segment + 1)[:, None]
     total = 0.0
-    for a, b in zip(waypoints[:-1], waypoints[1:], strict=True):
+    for a, b in itertools.pairwise(waypoints):
         q = a + s * (b - a)
         x = q[:, 1] * np.cos(q[:, 0])
         y = q[:, 1] * np.sin(q[:, 0])

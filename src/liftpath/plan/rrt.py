@@ -35,7 +35,6 @@ def plan_rrt(problem: LegProblem) -> np.ndarray | None:
     name = problem.config.rrt_planner
     if name not in PLANNERS:
         raise ValueError(f"rrt_planner: {name!r} is not one of {', '.join(PLANNERS)}")
-    crane = problem.crane
     if name == "informed":  # OMPL's informed sampler needs a real vector space
         space, to_q, state = _real_space(ob, problem)
     else:

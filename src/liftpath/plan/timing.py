@@ -31,7 +31,7 @@ def wrap(angle: np.ndarray | float) -> np.ndarray | float:
 
 
 def trapezoid_time(distance: float, v_max: float, a_max: float) -> float:
-    """Least time [s] to move ``distance`` from rest to rest under a speed and acceleration limit."""
+    """Least time [s] to move ``distance`` from rest to rest within speed and acceleration."""
     d = abs(float(distance))
     if d == 0.0:
         return 0.0

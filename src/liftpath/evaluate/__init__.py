@@ -1,0 +1,1 @@
+"""Plan metrics and the planner benchmark."""

@@ -1,0 +1,146 @@
+"""Bodies of ``liftpath plan`` and ``liftpath benchmark`` (registered in ``liftpath.cli``)."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from liftpath.errors import LiftpathError
+
+SiteArg = Annotated[
+    Path | None,
+    typer.Argument(help="site file (JSON or YAML); the embedded case study if left out"),
+]
+
+
+def _site(path: Path | None) -> object:
+    from liftpath.site import load_site
+    from liftpath.site.casestudy import case_study
+
+    return case_study() if path is None else load_site(path)
+
+
+def resolve_modules(site: object, modules: list[str] | None) -> tuple[str, ...]:
+    """The modules to lift: those named (one per crane at most) or the site's current lifts."""
+    if not modules:
+        if not site.current_lifts:
+            raise LiftpathError("site: no current lifts; name one with --module ID")
+        return tuple(site.current_lifts)
+    cranes = {}
+    for m in modules:
+        try:
+            module = site.module(m)
+        except KeyError:
+            raise LiftpathError(f"--module {m}: the site has no module {m!r}") from None
+        if module.crane in cranes:
+            raise LiftpathError(
+                f"--module {m}: crane {module.crane} already lifts {cranes[module.crane]} "
+                "(one lift per crane at a time)"
+            )
+        cranes[module.crane] = m
+    return tuple(modules)
+
+
+def run_method(
+    site: object, modules: tuple[str, ...], method: str, config: object, options: dict
+) -> object:
+    """Plan with a registered method, then fill in the plan's metrics and clearance timeline."""
+    from liftpath.evaluate.metrics import plan_metrics
+    from liftpath.liftplan import clearance_timeline, scene_for_plan
+    from liftpath.plan.methods import METHODS
+
+    if method not in METHODS:
+        raise LiftpathError(f"--method: unknown method {method!r} (one of {', '.join(METHODS)})")
+    result = METHODS[method](site, modules, config, options)
+    plan = result.plan
+    timeline = clearance_timeline(scene_for_plan(site, plan), plan) if result.ok else None
+    metrics = plan_metrics(site, plan, timeline)
+    metrics.update(
+        status="planned" if result.ok else "failed",
+        reason=result.reason,
+        planning_time_s=result.planning_time_s,
+        budget_s=config.budget_s,
+        lifts=result.details,
+    )
+    if result.ok and not metrics.get("rules_ok", False):  # never hand out a path through anything
+        result.ok = False
+        metrics.update(status="failed", reason="the clearance timeline breaks a rule")
+    result.plan = dataclasses.replace(plan, metrics=metrics, clearance=timeline)
+    return result
+
+
+def plan_command(
+    site_file: SiteArg = None,
+    method: Annotated[str, typer.Option(help="astar, rrtstar, rrtconnect, informed, ga or rl")] = (
+        "astar"
+    ),
+    module: Annotated[
+        list[str] | None,
+        typer.Option("--module", help="module to lift (repeatable); the site's current lifts"),
+    ] = None,
+    output: Annotated[Path, typer.Option("-o", "--output", help="plan file to write")] = Path(
+        "plan.json"
+    ),
+    budget: Annotated[float, typer.Option(help="planning budget per lift [s]")] = 5.0,
+    seed: Annotated[int, typer.Option(help="seed of the sampling planners and the GA")] = 0,
+    policy: Annotated[
+        str, typer.Option(help="rl only: a policy folder, 'bundled' or 'scripted'")
+    ] = "bundled",
+) -> None:
+    """Plan lifts with one method and write a liftpath-plan/1 lift plan (exit 1 if a lift fails)."""
+    from liftpath.liftplan import save_plan
+    from liftpath.plan.lift import PlanConfig
+
+    if not budget > 0:
+        raise LiftpathError(f"--budget: must be positive, got {budget:g}")
+    site = _site(site_file)
+    modules = resolve_modules(site, module)
+    options = {}
+    if method == "rl":
+        from liftpath.plan.rl import load_policy
+
+        options["policy"] = load_policy(policy, len(site.cranes))
+    result = run_method(site, modules, method, PlanConfig(budget_s=budget, seed=seed), options)
+    save_plan(result.plan, output)
+    m = result.plan.metrics
+    label = result.plan.method
+    if result.ok:
+        typer.echo(
+            f"wrote {output}: {label} planned {', '.join(modules)} in "
+            f"{m['planning_time_s']:.1f} s; the lift lasts {m['duration_s']:.1f} s; least "
+            f"external clearance {m['min_external_clearance_m']:.2f} m (set-down included)"
+        )
+        return
+    typer.echo(f"wrote {output}: {label} could not plan {', '.join(modules)}: {m['reason']}")
+    raise typer.Exit(1)
+
+
+def benchmark_command(
+    site_file: SiteArg = None,
+    methods: Annotated[str, typer.Option(help="comma-separated methods")] = "rl,astar,rrtstar,ga",
+    lifts: Annotated[int, typer.Option(help="number of tasks (the current lifts first)")] = 5,
+    seed: Annotated[int, typer.Option(help="seed of the random lifts and the planners")] = 0,
+    budget: Annotated[float, typer.Option(help="planning budget per lift [s]")] = 5.0,
+    policy: Annotated[
+        str, typer.Option(help="rl: a policy folder, 'bundled', 'scripted' or 'auto'")
+    ] = "auto",
+    out: Annotated[Path, typer.Option("-o", "--out", help="folder for the tables")] = Path(
+        "out/benchmark"
+    ),
+) -> None:
+    """Run every method on the same lifts; write benchmark.md and benchmark.json."""
+    from liftpath.evaluate.benchmark import markdown_table, run_benchmark, write_benchmark
+
+    if not budget > 0:
+        raise LiftpathError(f"--budget: must be positive, got {budget:g}")
+    site = _site(site_file)
+    names = [m.strip() for m in methods.split(",") if m.strip()]
+    if not names:
+        raise LiftpathError("--methods: name at least one method")
+    result = run_benchmark(site, names, lifts, seed, budget, policy, log=typer.echo)
+    json_path, md_path = write_benchmark(result, out)
+    typer.echo("\n".join(markdown_table(result["rows"])))
+    typer.echo(f"wrote {md_path} and {json_path}")

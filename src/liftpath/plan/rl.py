@@ -1,0 +1,160 @@
+"""The ``rl`` method: roll a policy out through the environment and turn the rollout into a plan.
+
+A policy is a callable ``policy(obs) -> action``: observations (n_cranes, 28) as the environment
+gives them (``liftpath.env.observe``), actions (n_cranes, 3) in [-1, 1]. ``load_policy`` finds one:
+
+- a folder with one ONNX file per crane (``TowerCrane1.onnx``, ``TowerCrane2.onnx``, as the
+  training code exports them; needs ``onnxruntime``);
+- ``bundled``: the policies shipped with liftpath (none yet: a one-line error says so);
+- ``scripted``: the scripted operator of ``liftpath.env.scripted`` (raise, travel, lower). It is
+  NOT a learned policy; plans and tables label it ``scripted``.
+
+The rollout runs ``env.step_no_reset`` (jitted) from the lifts' start until every crane has set its
+module down, a rule is breached, or the time limit; the plan is the rollout at the environment's
+control step. A rollout that breaches a rule or runs out of time is a failed lift.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from liftpath.errors import LiftpathError
+from liftpath.liftplan import CraneTrack, Event, LiftPlan
+from liftpath.site.model import Site
+
+Policy = Callable[[np.ndarray], np.ndarray]
+
+
+@functools.partial(jax.jit, static_argnums=0)
+def _step(env: object, state: object, action: jax.Array, params: object) -> tuple:
+    return env.step_no_reset(state, action, params)
+
+
+BUNDLED = Path(__file__).resolve().parent.parent / "policies"
+"""where liftpath's own trained policies will live"""
+
+
+class ScriptedOperator:
+    """The scripted operator as a policy (it reads the environment state, not only obs)."""
+
+    label = "scripted"
+
+    def __init__(self) -> None:
+        from liftpath.env.scripted import scripted_action
+
+        self._act = jax.jit(scripted_action)
+        self.params = None
+        self.state = None
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        return np.asarray(self._act(self.params, self.state))
+
+
+class OnnxPolicy:
+    """One ONNX network per crane; each maps its crane's observation (1, 28) to (1, 3)."""
+
+    label = "rl"
+
+    def __init__(self, files: list[Path]) -> None:
+        try:
+            import onnxruntime as ort
+        except ImportError:
+            raise LiftpathError(
+                "--policy: running ONNX policies needs onnxruntime (pip install onnxruntime)"
+            ) from None
+        self.sessions = [ort.InferenceSession(str(f)) for f in files]
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        out = []
+        for k, s in enumerate(self.sessions):
+            name = s.get_inputs()[0].name
+            out.append(np.asarray(s.run(None, {name: obs[k : k + 1].astype(np.float32)})[0])[0])
+        return np.clip(np.stack(out), -1.0, 1.0)
+
+
+def load_policy(spec: str | Path, n_cranes: int) -> Policy:
+    """A policy from a folder, ``bundled`` or ``scripted``; LiftpathError if there is none."""
+    if str(spec) == "scripted":
+        return ScriptedOperator()
+    folder = BUNDLED if str(spec) == "bundled" else Path(spec)
+    files = [folder / f"TowerCrane{k + 1}.onnx" for k in range(n_cranes)]
+    if not folder.is_dir() or not all(f.is_file() for f in files):
+        where = "liftpath ships no trained policy yet" if str(spec) == "bundled" else str(folder)
+        raise LiftpathError(
+            f"--policy {spec}: no trained policy available ({where}; expected "
+            f"{', '.join(f.name for f in files)}); use --policy scripted for the scripted operator"
+        )
+    return OnnxPolicy(files)
+
+
+def rollout_plan(
+    site: Site, modules: tuple[str, ...], policy: Policy, dt: float = 0.5, max_steps: int = 1200
+) -> tuple[LiftPlan, bool, str, float]:
+    """Roll ``policy`` out on the lifts of ``modules`` from the cranes' starts.
+
+    Returns the plan, whether every lift succeeded, why not, and the rollout's wall time [s]."""
+    from liftpath.env import make
+    from liftpath.env.tasks import case_study_tasks
+
+    lifting = dataclasses.replace(site, current_lifts=tuple(modules))
+    tasks = case_study_tasks(lifting, "c3") if len(site.cranes) == 2 else None
+    if tasks is None:
+        tasks = case_study_tasks(lifting, "c1")
+    env, params = make(site=lifting, tasks=tasks, dt=dt, max_steps=max_steps)
+    step = functools.partial(_step, env)
+    obs, state = env.reset(jax.random.PRNGKey(0), params)
+    jax.block_until_ready(step(state, jnp.zeros((len(site.cranes), 3)), params))  # compile
+    t0 = time.perf_counter()
+    n = len(site.cranes)
+    qs, actions, loads = [np.asarray(state.q)], [np.zeros((n, 3))], [np.zeros(n, bool)]
+    events: dict[int, list[tuple[str, float]]] = {k: [] for k in range(n)}
+    ok, reason = False, "time limit reached"
+    for i in range(max_steps):
+        if isinstance(policy, ScriptedOperator):
+            policy.params, policy.state = params, state
+        action = np.clip(np.asarray(policy(np.asarray(obs)), float), -1, 1)
+        obs, state, _, terminated, truncated, info = step(state, jnp.asarray(action), params)
+        qs.append(np.asarray(info["q"]))
+        actions.append(np.asarray(info["action"]))
+        loads.append(np.asarray(info["loaded"]))
+        for k in range(n):
+            if bool(info["attached"][k]):
+                events[k].append(("pick", (i + 1) * dt))
+            if bool(info["released"][k]):
+                events[k].append(("release", (i + 1) * dt))
+        if bool(terminated) or bool(truncated):
+            ok = bool(info["success"])
+            reason = (
+                ""
+                if ok
+                else ("a clearance rule was breached" if bool(info["collision"]) else reason)
+            )
+            break
+    wall = time.perf_counter() - t0
+    t = np.arange(len(qs)) * dt
+    q, a, lo = np.stack(qs), np.stack(actions), np.stack(loads)
+    tracks = []
+    lifts = {site.crane_index(site.module(m).crane): m for m in modules}
+    for k in range(n):
+        m = lifts.get(k)
+        tracks.append(
+            CraneTrack(
+                crane=site.cranes[k].id,
+                module=m,
+                t=t,
+                q=q[:, k],
+                action=a[:, k],
+                loaded=lo[:, k],
+                events=tuple(Event(kind, tt, m) for kind, tt in events[k]) if m else (),
+            )
+        )
+    label = getattr(policy, "label", "rl")
+    return LiftPlan(site=site.name, method=label, dt=dt, cranes=tuple(tracks)), ok, reason, wall

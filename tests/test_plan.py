@@ -1,0 +1,161 @@
+import json
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from liftpath.cli import app
+from liftpath.crane.kinematics import forward_kinematics, hook_point_for
+from liftpath.liftplan import load_plan
+from liftpath.plan.commands import run_method
+from liftpath.plan.lift import PlanConfig
+from liftpath.plan.methods import METHODS, MethodResult, register, standing_plan
+
+
+@pytest.fixture(scope="module")
+def astar_single(site):
+    return run_method(site, ("9578",), "astar", PlanConfig(budget_s=8), {})
+
+
+def _check_events(site, plan):
+    for track in plan.cranes:
+        if track.module is None:
+            assert not track.loaded.any() and not track.events
+            continue
+        crane, module = site.crane(track.crane), site.module(track.module)
+        for event in track.events:
+            pose = module.pick if event.kind == "pick" else module.place
+            i = int(np.argmin(np.abs(track.t - event.t)))
+            hook = forward_kinematics(crane, tuple(track.q[i]))
+            limit = crane.attach_distance if event.kind == "pick" else crane.release_distance
+            assert np.linalg.norm(hook - hook_point_for(crane, module, pose)) <= limit
+
+
+def test_astar_plans_the_case_study_lift_and_every_rule_holds(site, astar_single):
+    result = astar_single
+    assert result.ok, result.reason
+    m = result.plan.metrics
+    assert m["status"] == "planned" and m["rules_ok"]
+    assert [e.kind for e in result.plan.cranes[0].events] == ["pick", "release"]
+    _check_events(site, result.plan)
+    c = m["cranes"]["TC1"]
+    assert c["time_ratio"] >= 1.0  # never faster than the time-optimal lower bound
+    assert m["lifts"]["9578"]["min_travel_clearance_m"] >= site.rules.min_clearance_m
+
+
+def test_the_plan_file_round_trips(tmp_path, astar_single):
+    from liftpath.liftplan import save_plan
+
+    path = save_plan(astar_single.plan, tmp_path / "p.json")
+    back = load_plan(path)
+    assert back.method == "astar" and back.metrics["status"] == "planned"
+    assert np.allclose(back.cranes[0].q, astar_single.plan.cranes[0].q)
+
+
+@pytest.mark.parametrize("method", ["rrtconnect", "ga"])
+def test_sampling_planners_plan_safely_or_say_they_failed(site, method):
+    result = run_method(site, ("30330",), method, PlanConfig(budget_s=5), {})
+    if result.ok:
+        assert result.plan.metrics["rules_ok"]
+        _check_events(site, result.plan)
+    else:
+        assert result.plan.metrics["status"] == "failed" and result.reason
+
+
+@pytest.mark.slow
+def test_the_current_lifts_are_planned_together_and_the_cranes_keep_apart(site):
+    result = run_method(site, tuple(site.current_lifts), "astar", PlanConfig(budget_s=10), {})
+    assert result.ok, result.reason
+    m = result.plan.metrics
+    assert m["min_internal_clearance_m"] >= site.rules.min_crane_separation_m
+    assert {t.crane for t in result.plan.cranes} == {"TC1", "TC2"}
+
+
+def test_a_lift_that_cannot_be_planned_is_a_failure_not_a_path(site):
+    result = run_method(site, ("9578",), "astar", PlanConfig(budget_s=0.05), {})
+    assert not result.ok
+    assert result.plan.metrics["status"] == "failed"
+    assert len(result.plan.cranes[0].t) == 1  # the crane stands at its start
+
+
+def test_methods_are_pluggable(site):
+    @register("standstill")
+    def standstill(site, modules, config, options):
+        return MethodResult(standing_plan(site, modules, "standstill"), False, "by design", 0.0)
+
+    try:
+        result = run_method(site, ("9578",), "standstill", PlanConfig(), {})
+        assert not result.ok and result.plan.method == "standstill"
+    finally:
+        METHODS.pop("standstill")
+
+
+def test_rl_rolls_out_a_policy_callable_through_the_environment(site):
+    calls = []
+
+    def still(obs):
+        calls.append(obs.shape)
+        return np.zeros((obs.shape[0], 3))
+
+    result = run_method(site, ("9578",), "rl", PlanConfig(), {"policy": still})
+    assert calls[0] == (2, 28) and not result.ok and "time limit" in result.reason
+    assert [t.crane for t in result.plan.cranes] == ["TC1", "TC2"]
+    assert result.plan.metrics["status"] == "failed"
+
+
+runner = CliRunner()
+
+
+def test_plan_without_a_trained_policy_is_a_one_line_error(tmp_path, capsys):
+    import sys
+
+    from liftpath.cli import main
+
+    argv = sys.argv
+    sys.argv = ["liftpath", "plan", "--method", "rl", "-o", str(tmp_path / "p.json")]
+    try:
+        with pytest.raises(SystemExit) as e:
+            main()
+    finally:
+        sys.argv = argv
+    assert e.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert "no trained policy" in err and "\n" not in err
+    assert not (tmp_path / "p.json").exists()
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--module", "nope"], "no module 'nope'"),
+        (["--module", "9578", "--module", "M07-N00"], "one lift per crane"),
+        (["--method", "dijkstra"], "unknown method"),
+        (["--budget", "0"], "--budget"),
+    ],
+)
+def test_bad_plan_options_are_one_line_errors(tmp_path, args, message):
+    result = runner.invoke(app, ["plan", *args, "-o", str(tmp_path / "p.json")])
+    assert result.exit_code != 0 and message in str(result.exception)
+
+
+def test_the_benchmark_writes_a_table_for_every_method(tmp_path):
+    result = runner.invoke(
+        app,
+        [
+            "benchmark",
+            "--methods",
+            "astar,rl",
+            "--lifts",
+            "1",
+            "--budget",
+            "1",
+            "-o",
+            str(tmp_path),
+        ],
+    )
+    assert result.exit_code == 0, result.output
+    data = json.loads((tmp_path / "benchmark.json").read_text())
+    labels = [r["label"] for r in data["rows"]]
+    assert labels[1] == "astar" and "scripted" in labels[0] and "NOT RL" in labels[0]
+    md = (tmp_path / "benchmark.md").read_text()
+    assert "| method |" in md and "ratio to lower bound" in md
