@@ -144,7 +144,7 @@ def test_the_benchmark_writes_a_table_for_every_method(tmp_path):
         [
             "benchmark",
             "--methods",
-            "astar,rl",
+            "rl,astar",
             "--lifts",
             "1",
             "--budget",
