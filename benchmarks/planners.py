@@ -1,0 +1,61 @@
+"""Planner benchmark on the case study: every method on the same lifts, recorded in BENCHMARKS.md.
+
+    python benchmarks/planners.py [--lifts 5] [--seed 0] [--budget 5]
+
+The ``rl`` row is the scripted operator until trained policies ship (labelled so: it is NOT RL).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+from liftpath.evaluate.benchmark import markdown_table, run_benchmark, write_benchmark
+from liftpath.site.casestudy import case_study
+from record import record
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--lifts", type=int, default=5)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--budget", type=float, default=5.0)
+    parser.add_argument("--methods", default="rl,astar,rrtstar,ga")
+    args = parser.parse_args()
+    t0 = time.perf_counter()
+    load = os.getloadavg()[0]
+    result = run_benchmark(
+        case_study(), args.methods.split(","), args.lifts, args.seed, args.budget
+    )
+    wall = time.perf_counter() - t0
+    write_benchmark(result, "out/benchmark")
+    table = markdown_table(result["rows"])
+    print("\n".join(table))
+    failures = [f"- {r['label']} failed {f}" for r in result["rows"] for f in r["failures"]]
+    record(
+        "Planners",
+        [
+            f"Case study, tasks: {'; '.join('+'.join(t) for t in result['tasks'])} (the first two "
+            f"modules together, the others single lifts); budget {args.budget:g} s per lift; "
+            f"seed {args.seed}; whole run {wall:.0f} s wall; load average {load:.1f} at the start "
+            "(shared 2-core machine: planning times are noisy).",
+            "",
+            *table,
+            "",
+            *(failures or ["No failures."]),
+            "",
+            "Planning time excludes the one-off JIT compilation of the clearance queries. The rl "
+            "row is the scripted operator of `env/scripted.py` rolled out through the "
+            "environment, not a learned policy (none is trained yet). Lift time runs from the "
+            "crane's start to the release; the lower bound is `lower_bound_time` (each axis at "
+            "its limits, no obstacles). Min ext. clearance includes the pick-up and set-down, where "
+            "the corridor exemption lets the module touch the truck deck and come within "
+            "centimetres of its neighbours; in travel the planners keep the 0.6 m rule (their "
+            "plans' metrics give the certified travel minimum per lift).",
+        ],
+    )
+
+
+if __name__ == "__main__":
+    main()
