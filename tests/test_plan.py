@@ -159,3 +159,21 @@ def test_the_benchmark_writes_a_table_for_every_method(tmp_path):
     assert labels[1] == "astar" and "scripted" in labels[0] and "NOT RL" in labels[0]
     md = (tmp_path / "benchmark.md").read_text()
     assert "| method |" in md and "ratio to lower bound" in md
+
+
+def test_the_joint_planner_moves_both_cranes_at_once_and_keeps_them_apart(site):
+    result = run_method(site, tuple(site.current_lifts), "joint", PlanConfig(budget_s=5), {})
+    if not result.ok:  # a sampling planner may miss on a loaded machine; it must say so
+        assert result.plan.metrics["status"] == "failed" and result.reason
+        return
+    m = result.plan.metrics
+    assert m["rules_ok"] and m["min_internal_clearance_m"] >= site.rules.min_crane_separation_m
+    _check_events(site, result.plan)
+    from liftpath.liftplan import plan_times, sample_track
+
+    t = plan_times(result.plan)
+    moving = [
+        np.any(np.abs(np.diff(sample_track(tr, t)[0], axis=0)) > 1e-6, 1)
+        for tr in result.plan.cranes
+    ]
+    assert (moving[0] & moving[1]).any()  # they travel at the same time

@@ -64,7 +64,9 @@ def standing_plan(site: Site, modules: tuple[str, ...], method: str) -> LiftPlan
     return LiftPlan(site=site.name, method=method, dt=0.5, cranes=tracks)
 
 
-def _classical(name: str, leg_planner: Callable[[], LegPlanner], **overrides: object) -> Method:
+def _classical(
+    name: str, leg_planner: Callable[[], LegPlanner] | None, **overrides: object
+) -> Method:
     def method(
         site: Site, modules: tuple[str, ...], config: PlanConfig, options: dict
     ) -> MethodResult:
@@ -73,7 +75,12 @@ def _classical(name: str, leg_planner: Callable[[], LegPlanner], **overrides: ob
         from liftpath.plan.coordinate import plan_lifts
 
         cfg = dataclasses.replace(config, **overrides) if overrides else config
-        out = plan_lifts(site, modules, name, leg_planner(), cfg)
+        if leg_planner is None:  # the joint planner plans both cranes at once
+            from liftpath.plan.joint import plan_joint
+
+            out = plan_joint(site, modules, cfg)
+        else:
+            out = plan_lifts(site, modules, name, leg_planner(), cfg)
         spent = sum(r.planning_time_s for r in out.lifts)
         plan = out.plan if out.plan is not None else standing_plan(site, modules, name)
         details = {
@@ -81,7 +88,9 @@ def _classical(name: str, leg_planner: Callable[[], LegPlanner], **overrides: ob
                 "ok": r.ok,
                 "reason": r.reason,
                 "planning_time_s": r.planning_time_s,
-                "min_travel_clearance_m": r.min_external_m if r.ok else None,
+                "min_travel_clearance_m": (
+                    r.min_external_m if r.ok and np.isfinite(r.min_external_m) else None
+                ),
                 **r.stats,
             }
             for r in out.lifts
@@ -114,6 +123,7 @@ METHODS["rrtstar"] = _classical("rrtstar", _rrt, rrt_planner="rrtstar")
 METHODS["rrtconnect"] = _classical("rrtconnect", _rrt, rrt_planner="rrtconnect")
 METHODS["informed"] = _classical("informed", _rrt, rrt_planner="informed")
 METHODS["ga"] = _classical("ga", _ga)
+METHODS["joint"] = _classical("joint", None)
 
 
 @register("rl")

@@ -104,6 +104,9 @@ class Trajectory:
     times: np.ndarray  # (k,) arrival time at each waypoint [s]; equal q, later time = a wait
     v_max: np.ndarray  # (3,)
     a_max: np.ndarray  # (3,)
+    limits: np.ndarray | None = None
+    """(k-1, 2) path-parameter speed and acceleration limits per segment where another crane's
+    segment sets them (a joint move); None: each segment's own (``sync_limits``)"""
 
     @property
     def duration(self) -> float:
@@ -121,7 +124,10 @@ class Trajectory:
             if not mask.any() or not np.any(d):
                 q[mask] = self.waypoints[i]
                 continue
-            sigma, alpha = sync_limits(d, self.v_max, self.a_max)
+            if self.limits is not None:
+                sigma, alpha = self.limits[i]
+            else:
+                sigma, alpha = sync_limits(d, self.v_max, self.a_max)
             T = self.times[i + 1] - self.times[i]
             s, ds = _path_parameter(sigma, alpha, T, t[mask] - self.times[i])
             q[mask] = self.waypoints[i] + s[:, None] * d
@@ -135,7 +141,10 @@ class Trajectory:
         wp = np.insert(self.waypoints, index + 1, self.waypoints[index], 0)
         times = np.insert(self.times, index + 1, self.times[index])
         times[index + 1 :] += wait
-        return Trajectory(wp, times, self.v_max, self.a_max)
+        limits = None
+        if self.limits is not None:
+            limits = np.insert(self.limits, index, [1.0, 1.0], 0)
+        return Trajectory(wp, times, self.v_max, self.a_max, limits)
 
 
 def unwrap_path(path: np.ndarray) -> np.ndarray:
@@ -160,11 +169,23 @@ def time_path(crane: Crane, path: np.ndarray, start_time: float = 0.0) -> Trajec
 def concat(parts: list[Trajectory]) -> Trajectory:
     """Trajectories one after the other (each starts where the last one ends)."""
     wp, times, t0 = [parts[0].waypoints[:1]], [np.zeros(1)], 0.0
+    limits = []
     for p in parts:
+        own = [
+            sync_limits(p.waypoints[i + 1] - p.waypoints[i], p.v_max, p.a_max)
+            for i in range(len(p.waypoints) - 1)
+        ]
+        limits.append(np.asarray(own if p.limits is None else p.limits, float).reshape(-1, 2))
         shift = 2 * np.pi * round((wp[-1][-1, 0] - p.waypoints[0, 0]) / (2 * np.pi))
         w = p.waypoints.copy()
         w[:, 0] += shift  # keep the slew continuous
         wp.append(w[1:])
         times.append(t0 + p.times[1:] - p.times[0])
         t0 = times[-1][-1] if len(times[-1]) else t0
-    return Trajectory(np.concatenate(wp), np.concatenate(times), parts[0].v_max, parts[0].a_max)
+    return Trajectory(
+        np.concatenate(wp),
+        np.concatenate(times),
+        parts[0].v_max,
+        parts[0].a_max,
+        np.concatenate(limits),
+    )

@@ -1,0 +1,317 @@
+"""The joint planner: both cranes planned together in their 6-D configuration space.
+
+RRT-Connect (OMPL) in (SO(2) x R²)² plans both cranes' empty travel to their pre-pick
+configurations at once, then both loaded travels to pre-place; the cranes pick up one after the
+other (the second waits over its pick point) and set down one after the other. A joint state is
+valid when both cranes keep the clearance rule and the 2 m rule holds between them; a joint motion
+is certified sample by sample with each crane's own displacement bound for its clearance and the
+sum of both for the separation. Each joint segment is timed with one path parameter for all six
+axes (the tightest axis of either crane sets it), so both cranes move on the straight 6-D segment
+that was certified, start together and arrive together.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+
+from liftpath.plan.certificate import (
+    Checker,
+    certify_descent,
+    certify_timed,
+    corridor_risk,
+    displacement,
+    leg_scene,
+    module_obstacle,
+    reach_radius,
+)
+from liftpath.plan.coordinate import Outcome, _timed_samples, to_lift_plan, verify, warm_up
+from liftpath.plan.lift import LiftResult, PlanConfig, hook_length, lift_points
+from liftpath.plan.timing import (
+    Trajectory,
+    concat,
+    lower_bound_time,
+    sync_limits,
+    time_path,
+    trapezoid_time,
+    wrap,
+)
+from liftpath.site.model import Site
+
+
+@dataclasses.dataclass
+class JointProblem:
+    checker: Checker
+    idx: tuple[int, int]
+    radius: np.ndarray  # (2,)
+    deadline: float
+    delta: float
+
+    def margins(self, q: np.ndarray) -> np.ndarray:
+        """(B,) least margin at joint configurations q (B, 2, 3)."""
+        full = np.repeat(self.checker.rests[:1], len(q), 0)
+        full[:, list(self.idx)] = q
+        ext, inn = self.checker.query(full)
+        clr, sep = self.checker.rules
+        m = np.minimum(ext[:, self.idx[0]], ext[:, self.idx[1]]) - clr
+        m = np.minimum(m, inn.min(1) - sep)
+        for c, k in enumerate(self.idx):
+            crane = self.checker.scene.site.cranes[k]
+            (r0, r1), (h0, h1) = crane.trolley_range, crane.hook_range
+            bad = (q[:, c, 1] < r0) | (q[:, c, 1] > r1) | (q[:, c, 2] < h0) | (q[:, c, 2] > h1)
+            m = np.where(bad, -np.inf, m)
+        return m
+
+    def certify(self, a: np.ndarray, b: np.ndarray) -> bool:
+        """The straight joint motion a -> b (2, 3 each) keeps every rule."""
+        b = b.copy()
+        b[:, 0] = a[:, 0] + wrap(b[:, 0] - a[:, 0])
+        d_each = displacement(self.radius, b - a)
+        n = max(1, int(np.ceil(d_each.sum() / self.delta)))
+        s = np.linspace(0, 1, n + 1)[:, None, None]
+        q = a + s * (b - a)
+        full = np.repeat(self.checker.rests[:1], len(q), 0)
+        full[:, list(self.idx)] = q
+        ext, inn = self.checker.query(full)
+        clr, sep = self.checker.rules
+        step = [displacement(self.radius[c], np.diff(q[:, c], axis=0)) for c in range(2)]
+        for c, k in enumerate(self.idx):
+            if self.checker.loaded[k]:
+                step[c] = step[c] + corridor_risk(self.checker.scene, k, q[:, c])
+        checks = [(ext[:, k], step[c], clr) for c, k in enumerate(self.idx)]
+        checks.append((inn.min(1), step[0] + step[1], sep))
+        return all(
+            np.all(v >= thr) and np.all(0.5 * (v[:-1] + v[1:] - d) >= thr) for v, d, thr in checks
+        )
+
+
+def _rrt_connect(problem: JointProblem, a: np.ndarray, b: np.ndarray) -> np.ndarray | None:
+    from ompl import base as ob
+    from ompl import geometric as og
+    from ompl import util as ou
+
+    ou.setLogLevel(ou.LOG_NONE)
+    space = ob.CompoundStateSpace()
+    cranes = [problem.checker.scene.site.cranes[k] for k in problem.idx]
+    for crane in cranes:
+        rh = ob.RealVectorStateSpace(2)
+        bounds = ob.RealVectorBounds(2)
+        for i, (lo, hi) in enumerate((crane.trolley_range, crane.hook_range)):
+            bounds.setLow(i, float(lo))
+            bounds.setHigh(i, float(hi))
+        rh.setBounds(bounds)
+        space.addSubspace(ob.SO2StateSpace(), 1.0 / crane.max_speed[0])
+        space.addSubspace(rh, 1.0)
+    setup = og.SimpleSetup(space)
+    si = setup.getSpaceInformation()
+
+    def to_q(s: object) -> np.ndarray:
+        return np.array([[s[2 * c].value, s[2 * c + 1][0], s[2 * c + 1][1]] for c in range(2)])
+
+    def state(q: np.ndarray) -> object:
+        s = space.allocState()
+        for c in range(2):
+            s[2 * c].value = float(wrap(q[c, 0]))
+            s[2 * c + 1][0], s[2 * c + 1][1] = float(q[c, 1]), float(q[c, 2])
+        return s
+
+    class Certified(ob.MotionValidator):
+        def checkMotion(self, s1: object, s2: object, *rest: object) -> bool:  # noqa: N802
+            return problem.certify(to_q(s1), to_q(s2))
+
+    setup.setStateValidityChecker(lambda s: bool(problem.margins(to_q(s)[None])[0] >= 0))
+    validator = Certified(si)
+    si.setMotionValidator(validator)
+    setup.setStartAndGoalStates(state(a), state(b))
+    planner = og.RRTConnect(si)
+    planner.setRange(15.0)
+    setup.setPlanner(planner)
+    budget = problem.deadline - time.perf_counter()
+    if budget <= 0 or not setup.solve(budget) or not setup.haveExactSolutionPath():
+        return None
+    path = setup.getSolutionPath()
+    q = np.array([to_q(path.getState(i)) for i in range(path.getStateCount())])
+    q[0], q[-1] = a, b
+    # certified shortcuts
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        if len(q) <= 2 or time.perf_counter() > problem.deadline:
+            break
+        i, j = sorted(rng.choice(len(q), 2, replace=False))
+        if j - i >= 2 and problem.certify(q[i], q[j]):
+            q = np.concatenate([q[: i + 1], q[j:]])
+    return q
+
+
+def _time_joint(cranes: list, path: np.ndarray) -> list[Trajectory]:
+    """Both cranes' trajectories along a joint path (m, 2, 3), one path parameter per segment."""
+    wp = path.copy()
+    for i in range(1, len(wp)):
+        wp[i, :, 0] = wp[i - 1, :, 0] + wrap(wp[i, :, 0] - wp[i - 1, :, 0])
+    times, limits = [0.0], []
+    for i in range(len(wp) - 1):
+        lims = [
+            sync_limits(
+                wp[i + 1, c] - wp[i, c],
+                np.asarray(cranes[c].max_speed, float),
+                np.asarray(cranes[c].max_accel, float),
+            )
+            for c in range(2)
+        ]
+        sigma, alpha = min(x[0] for x in lims), min(x[1] for x in lims)
+        times.append(times[-1] + (0.0 if np.isinf(sigma) else trapezoid_time(1.0, sigma, alpha)))
+        limits.append((sigma, alpha))
+    keep = np.r_[True, np.diff(times) > 1e-9]
+    lim = np.asarray(limits)[keep[1:]]
+    return [
+        Trajectory(
+            wp[keep, c],
+            np.asarray(times)[keep],
+            np.asarray(cranes[c].max_speed, float),
+            np.asarray(cranes[c].max_accel, float),
+            lim,
+        )
+        for c in range(2)
+    ]
+
+
+def _hold(q: np.ndarray, crane: object, duration: float) -> Trajectory:
+    v, a = np.asarray(crane.max_speed, float), np.asarray(crane.max_accel, float)
+    return Trajectory(np.stack([q, q]), np.array([0.0, duration]), v, a, np.ones((1, 2)))
+
+
+def plan_joint(site: Site, modules: tuple[str, ...], config: PlanConfig) -> Outcome:
+    """Two lifts (one per crane) planned together; the outcome as ``plan_lifts`` gives it."""
+    if len(modules) != 2:
+        from liftpath.errors import LiftpathError
+
+        raise LiftpathError("--method joint: plans two lifts at once (one per crane)")
+    order = sorted(modules, key=lambda m: site.crane_index(site.module(m).crane))
+    warm_up(site, tuple(order))
+    t0 = time.perf_counter()
+    idx = tuple(site.crane_index(site.module(m).crane) for m in order)
+    cranes = [site.cranes[k] for k in idx]
+    pts = [lift_points(site, cranes[c], order[c]) for c in range(2)]
+    start = np.array([c.start for c in site.cranes], float)
+    waiting = tuple(module_obstacle(site, m, "pick") for m in order)
+    empty_scene = leg_scene(site, tuple(order), waiting)
+    loaded_scene = leg_scene(site, tuple(order), ())
+    n = len(site.cranes)
+    flags = np.zeros(n, bool)
+    both = flags.copy()
+    both[list(idx)] = True
+    results = [LiftResult(cranes[c].id, order[c], False) for c in range(2)]
+
+    def fail(reason: str) -> Outcome:
+        for r in results:
+            r.reason, r.planning_time_s = reason, (time.perf_counter() - t0) / 2
+        return Outcome(None, results, "joint", {}, reason)
+
+    radius = np.array([reach_radius(loaded_scene, k, True) for k in idx])
+    # the approaches, each with the other crane where it waits meanwhile
+    a_pre, b_pre = pts[0].pre_pick, pts[1].pre_pick
+    checks = []
+    for c in range(2):
+        other = 1 - c
+        rest = start.copy()
+        rest[idx[other]] = pts[other].pre_pick
+        lo = flags.copy()
+        lo[idx[other]] = c == 1  # the first has picked when the second goes down
+        checks.append(
+            certify_descent(
+                Checker(empty_scene, rest, lo), idx[c], pts[c].pre_pick, pts[c].q_pick, 0
+            )
+        )
+        lo[idx[c]] = True
+        checks.append(
+            certify_descent(
+                Checker(loaded_scene, rest, lo), idx[c], pts[c].pre_pick, pts[c].q_pick, 0
+            )
+        )
+        rest2 = start.copy()
+        rest2[idx[other]] = pts[other].pre_place if c == 0 else pts[other].q_place
+        lo2 = flags.copy()
+        lo2[idx[c]] = True
+        lo2[idx[other]] = c == 0
+        placed = (module_obstacle(site, order[0], "place"),) if c == 1 else ()
+        checks.append(
+            certify_descent(
+                Checker(leg_scene(site, tuple(order), placed), rest2, lo2),
+                idx[c],
+                pts[c].pre_place,
+                pts[c].q_place,
+                1,
+            )
+        )
+    bad = next((ch for ch in checks if not ch.ok), None)
+    if bad is not None:
+        return fail(f"approach: {bad.reason}")
+    legs = []
+    for scene, loaded, a, b, share in (
+        (empty_scene, flags, start[list(idx)], np.stack([a_pre, b_pre]), 0.5),
+        (
+            loaded_scene,
+            both,
+            np.stack([a_pre, b_pre]),
+            np.stack([pts[0].pre_place, pts[1].pre_place]),
+            1.0,
+        ),
+    ):
+        left = 2 * config.budget_s - (time.perf_counter() - t0)
+        problem = JointProblem(
+            Checker(scene, start, loaded.copy()),
+            idx,
+            radius,
+            time.perf_counter() + share * left,
+            2 * config.delta_m,
+        )
+        if problem.margins(np.stack([a, b])).min() < 0:
+            return fail("a joint leg starts or ends in breach of a rule")
+        path = _rrt_connect(problem, a, b)
+        if path is None:
+            return fail("no certified joint path within the budget")
+        legs.append(_time_joint(cranes, path))
+    # assemble: joint travel, A picks (B waits), B picks (A waits), joint travel, A sets down,
+    # B sets down
+    parts: list[list[Trajectory]] = [[legs[0][0]], [legs[0][1]]]
+    for c in range(2):
+        down = time_path(cranes[c], np.stack([pts[c].pre_pick, pts[c].q_pick, pts[c].pre_pick]))
+        parts[c].append(down)
+        parts[1 - c].append(_hold(pts[1 - c].pre_pick, cranes[1 - c], down.duration))
+    parts[0].append(legs[1][0])
+    parts[1].append(legs[1][1])
+    for c in range(2):
+        down = time_path(cranes[c], np.stack([pts[c].pre_place, pts[c].q_place]))
+        parts[c].append(down)
+        parts[1 - c].append(_hold(parts[1 - c][-1].waypoints[-1], cranes[1 - c], down.duration))
+    durations = np.cumsum([p.duration for p in parts[0]])
+    t_pick = [durations[1] - parts[0][1].duration / 2, durations[2] - parts[1][2].duration / 2]
+    t_release = [durations[4], durations[5]]
+    for c in range(2):
+        traj = concat(parts[c])
+        r = results[c]
+        r.ok, r.trajectory = True, traj
+        r.t_pick, r.t_release = float(t_pick[c]), float(t_release[c])
+        r.path_length = hook_length(cranes[c], traj.waypoints)
+    timed_scene = leg_scene(site, tuple(order), ())
+    timed = Checker(timed_scene, start, flags)
+    speed = sum(radius[c] * cranes[c].max_speed[0] + 2.0 for c in range(2))
+    _, q, loaded = _timed_samples(site, results, speed, 2 * config.delta_m)
+    if not certify_timed(
+        timed, q, loaded, np.array([reach_radius(timed_scene, k, True) for k in range(n)])
+    )[0]:
+        return fail("the timed joint motion breaks the 2 m rule between samples")
+    plan = to_lift_plan(site, results, "joint")
+    spent = time.perf_counter() - t0
+    for r in results:
+        r.planning_time_s = spent / 2
+    check = verify(site, plan)
+    if check:
+        return fail(check)
+    bounds = {
+        order[c]: lower_bound_time(cranes[c], start[idx[c]], pts[c].q_pick, pts[c].q_place)
+        for c in range(2)
+    }
+    return Outcome(plan, results, "joint", bounds)
