@@ -21,7 +21,7 @@ def main() -> None:
     parser.add_argument("--lifts", type=int, default=5)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--budget", type=float, default=5.0)
-    parser.add_argument("--methods", default="rl,astar,rrtstar,ga")
+    parser.add_argument("--methods", default="rl,astar,rrtstar,ga,joint")
     args = parser.parse_args()
     t0 = time.perf_counter()
     load = os.getloadavg()[0]
@@ -49,7 +49,9 @@ def main() -> None:
             "row is the scripted operator of `env/scripted.py` rolled out through the "
             "environment, not a learned policy (none is trained yet). Lift time runs from the "
             "crane's start to the release; the lower bound is `lower_bound_time` (each axis at "
-            "its limits, no obstacles). Min ext. clearance includes the pick-up and set-down, where "
+            "its limits, no obstacles); the ratio is per crane, and a crane that waits for the "
+            "other counts its wait. joint runs on the two-crane task only. Min ext. clearance "
+            "includes the pick-up and set-down, where "
             "the corridor exemption lets the module touch the truck deck and come within "
             "centimetres of its neighbours; in travel the planners keep the 0.6 m rule (their "
             "plans' metrics give the certified travel minimum per lift).",

@@ -3,7 +3,8 @@
 Tasks: the first is the site's current lifts, planned together (in the case study module 9578
 with TC1 and 30330 with TC2 at the same time); the others are single lifts of modules drawn at
 random (seeded) from the site's remaining modules, taking the cranes in turn, the other crane
-standing at its start. Every method gets the same budget per lift; a task that is not planned
+standing at its start. The ``joint`` method plans two lifts at once, so it runs on the first task
+only. Every method gets the same budget per lift; a task that is not planned
 within it counts as a failure, and so does a plan whose clearance timeline breaks a rule.
 
 Columns (means over the successful tasks): success rate; planning time (median, 95th percentile,
@@ -94,6 +95,7 @@ def summarise(row: Row) -> dict:
 
 COLUMNS = [
     ("method", "label", "{}"),
+    ("tasks", "tasks", "{}"),
     ("success", "success_rate", "{:.0%}"),
     ("plan time median s", "planning_time_median_s", "{:.2f}"),
     ("plan time p95 s", "planning_time_p95_s", "{:.2f}"),
@@ -153,6 +155,8 @@ def run_benchmark(
                 label = "rl slot: scripted operator (NOT RL)"
         runs = []
         for i, modules in enumerate(tasks):
+            if method == "joint" and len(modules) != 2:
+                continue  # the joint planner plans two cranes' lifts at once
             config = PlanConfig(budget_s=budget_s, seed=seed + i)
             result = run_method(site, modules, method, config, options)
             m = result.plan.metrics
