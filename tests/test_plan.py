@@ -177,3 +177,11 @@ def test_the_joint_planner_moves_both_cranes_at_once_and_keeps_them_apart(site):
         for tr in result.plan.cranes
     ]
     assert (moving[0] & moving[1]).any()  # they travel at the same time
+
+
+def test_a_failed_lift_exits_1_and_its_plan_file_says_so(tmp_path):
+    out = tmp_path / "p.json"
+    result = runner.invoke(app, ["plan", "--module", "9578", "--budget", "0.01", "-o", str(out)])
+    assert result.exit_code == 1 and "could not plan" in result.output
+    plan = load_plan(out)
+    assert plan.metrics["status"] == "failed" and plan.metrics["reason"]
