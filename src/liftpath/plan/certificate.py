@@ -19,9 +19,11 @@ Travel never uses the corridor exemption: the threshold is ``min_clearance_m`` f
 ``min_crane_separation_m`` between cranes. The vertical approach into a corridor (slew and trolley
 fixed over the pick or place point) is checked instead by its swept volume, exactly: a pure hoist
 motion sweeps the rope, hook and load along z, and the swept shape of a VA-OBB moving vertically
-is again a VA-OBB; at the corridor's top the load turns about the rope, which a square box of the
-load's half-diagonal covers. Those boxes are measured with the same kernel against the same
-obstacles, with the corridor rule for the load and the ordinary rules for everything else.
+is again a VA-OBB; above the corridor's top the load still hangs along the jib and turns about the
+rope as it enters, which a square box of its half-diagonal, from the corridor's top up to the
+descent's start, covers. Those boxes are measured with the same kernel against the same
+obstacles, with the corridor rule for the load inside the corridor and the ordinary rules for
+everything else (the turning load's box included).
 """
 
 from __future__ import annotations
@@ -308,7 +310,8 @@ def _descent(
     loaded: jax.Array,
     corridor: jax.Array,
 ) -> tuple[jax.Array, jax.Array, jax.Array]:
-    """Least distances of crane k's swept rope/hook, swept load and the other cranes."""
+    """Least distances of crane k's swept rope, hook and turning load (ordinary rule), its load
+    swept down the corridor (corridor rule) and of all of them to the other cranes."""
     p = arrays.cranes
     size = arrays.load_size
     yaw_top = q_top[:, 0]
@@ -319,19 +322,34 @@ def _descent(
     hook = _z_union(top[k, HOOK], bottom[k, HOOK])
     load_down = _z_union(top[k, LOAD].at[6].set(bottom[k, LOAD, 6]), bottom[k, LOAD])
     half_diag = jnp.hypot(size[k, 0], size[k, 1]) / 2
-    load_turn = top[k, LOAD].at[3].set(half_diag).at[4].set(half_diag)
-    hanging = jnp.stack([rope, hook])
-    loads = jnp.stack([load_down, load_turn])
-    obstacles = arrays.obstacles
-    d_hang = jnp.minimum(
-        box_distance(hanging[:, None], obstacles[None]).min(),
-        box_distance(hanging, top[k, MAST]).min(),
+    # above the corridor's top the load hangs along the jib and turns as it enters: a square box
+    # of its half-diagonal from that height up to where the descent starts covers every yaw
+    crossing = arrays.corridors[k, corridor, 2] + arrays.rules[3]
+    turn_top = top[k, LOAD, 2] + top[k, LOAD, 5]
+    load_turn = (
+        top[k, LOAD]
+        .at[2]
+        .set(0.5 * (crossing + turn_top))
+        .at[5]
+        .set(jnp.maximum(0.5 * (turn_top - crossing), top[k, LOAD, 5]))
+        .at[3]
+        .set(half_diag)
+        .at[4]
+        .set(half_diag)
     )
+    strict = jnp.stack([rope, hook, load_turn])  # the ordinary clearance rule
+    use_strict = jnp.array([True, True, False]) | loaded[k]
+    obstacles = arrays.obstacles
+    d_strict = jnp.minimum(
+        box_distance(strict[:, None], obstacles[None]).min(-1),
+        box_distance(strict, top[k, MAST]),
+    )
+    d_hang = jnp.where(use_strict, d_strict, FAR).min()
     d_load = jnp.minimum(
-        box_distance(loads[:, None], obstacles[None]).min(), box_distance(loads, top[k, MAST]).min()
+        box_distance(load_down[None], obstacles).min(), box_distance(load_down, top[k, MAST])
     )
     d_load = jnp.where(loaded[k], d_load, FAR)
-    moving = jnp.concatenate([hanging, loads], 0)  # (4, 7)
+    moving = jnp.concatenate([strict, load_down[None]], 0)  # (4, 7)
     use = jnp.array([True, True, False, False]) | loaded[k]
     n = q_top.shape[0]
     d = box_distance(moving[None, :, None], top[:, None, :])  # (n, 4, P)

@@ -10,7 +10,7 @@ decomposition): it waits at its start for the shortest delay (bisection between 
 first crane's whole lift) with which the internal clearance rule (``min_crane_separation_m``)
 holds, certified along the whole timed motion of both cranes (``certify_timed``). A module that
 has been set down is an obstacle to the other crane, and so are the modules still waiting on the
-trucks.
+trucks: conservatively, for the whole lift of the other crane.
 
 Every plan's clearance timeline is re-computed by ``liftplan.clearance_timeline`` before it is
 returned; a lift that fails any check is reported as failed, never returned as a path.
@@ -95,7 +95,7 @@ def plan_lifts(
         k = site.crane_index(site.module(m).crane)
         pts = lift_points(site, site.cranes[k], m)
         bounds[m] = lower_bound_time(site.cranes[k], start[k], pts.q_pick, pts.q_place)
-        placed = tuple(order[:n_done])
+        placed = tuple(x for x in order if x != m)  # set down at some time: always an obstacle
         rest = start
         if results:  # the cranes already planned, at their starts and where their lifts end
             end = start.copy()
