@@ -31,7 +31,7 @@ def machine() -> str:
 
 def record(section: str, lines: list[str]) -> None:
     """Replace (or append) ``## section`` in BENCHMARKS.md with the lines, date and command."""
-    command = "python " + " ".join(Path(sys.argv[0]).parts[-2:] + tuple(sys.argv[1:]))
+    command = "python " + " ".join(("/".join(Path(sys.argv[0]).parts[-2:]), *sys.argv[1:]))
     body = "\n".join(
         [f"## {section}", "", f"{date.today().isoformat()} · `{command}` · {machine()}", "", *lines]
     )
