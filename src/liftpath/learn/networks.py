@@ -1,0 +1,201 @@
+"""Actor-critic networks as plain pytrees of arrays: one network per crane, stacked on axis 0.
+
+A network is two multilayer perceptrons (tanh hidden layers): the actor maps a normalised
+observation (``OBS_SIZE``,) to the mean of a Gaussian over the three drive commands, the critic to
+one value. Each crane also has a learned log standard deviation (3,). Actions are sampled from the
+Gaussian and *clipped* to [-1, 1] by the environment (a clipped Gaussian: the log-probability is
+the unclipped Gaussian's, as in CleanRL); the deterministic policy is the clipped mean.
+
+Parameters are ``{"actor": [(w, b), ...], "critic": [(w, b), ...], "log_std": (3,)}`` with a leading
+axis of size ``n_nets`` on every leaf: 2 for independent cranes (TowerCrane1, TowerCrane2), 1 when
+the cranes share parameters.
+
+**Residual on the scripted operator** (``prior``, the default in the curriculum): the actor's
+output is added to the action of the scripted three-phase operator (``liftpath.env.scripted``)
+computed from the observation alone (errors to the target, hook depth, the set-down flag) and the
+crane's limits, which the parameters carry under ``"prior"`` (one row per crane, never trained).
+The actor's last layer starts near zero, so an untrained policy lifts like the operator and PPO
+learns the corrections: around obstacles and around the other crane (residual policy learning,
+Silver et al. 2018). Without ``"prior"`` the actor's output is the mean itself.
+"""
+
+from __future__ import annotations
+
+import chex
+import jax
+import jax.numpy as jnp
+
+ACTION_SIZE = 3
+VAR_FLOOR = 1e-6
+"""observation entries whose running variance is under this are passed through unnormalised"""
+
+
+PRIOR_FIELDS = ("h_min", "r_max", "h_max", "v_max", "a_max")
+"""the crane limits the scripted prior needs (trolley/hook ranges [m], speeds, accelerations)"""
+
+
+def prior_constants(cranes: object) -> dict:
+    """``{"h_min": (n,), "r_max": (n,), "h_max": (n,), "v_max": (n, 3), "a_max": (n, 3)}``."""
+    return {
+        "h_min": jnp.asarray(cranes.q_min[:, 2], jnp.float32),
+        "r_max": jnp.asarray(cranes.q_max[:, 1], jnp.float32),
+        "h_max": jnp.asarray(cranes.q_max[:, 2], jnp.float32),
+        "v_max": jnp.asarray(cranes.v_max, jnp.float32),
+        "a_max": jnp.asarray(cranes.a_max, jnp.float32),
+    }
+
+
+def scripted_prior(c: dict, obs: chex.Array) -> chex.Array:
+    """The scripted operator's action (..., 3) for one crane, from its observation (..., OBS_SIZE).
+
+    Same rule as ``liftpath.env.scripted.scripted_action``: raise the hook to travel height, slew
+    and trolley over the target, lower onto it, each axis on a braking profile.
+    """
+    from liftpath.env.scripted import PLAN_TOLERANCE
+
+    c = jax.tree_util.tree_map(jax.lax.stop_gradient, c)
+    scale = jnp.stack([jnp.full_like(c["r_max"], jnp.pi), c["r_max"], c["h_max"]], -1)
+    error = obs[..., 7:10] * scale
+    depth = obs[..., 3] * c["h_max"]
+    over = (jnp.abs(error[..., 0]) < PLAN_TOLERANCE[0]) & (
+        jnp.abs(error[..., 1]) < PLAN_TOLERANCE[1]
+    )
+    high = depth <= c["h_min"] + 0.5
+    hoist = jnp.where(over, error[..., 2], c["h_min"] - depth)
+    plan = jnp.where((high | over)[..., None], error[..., :2], 0.0)
+    wanted = jnp.concatenate([plan, hoist[..., None]], -1)
+    speed = jnp.minimum(c["v_max"], jnp.sqrt(2.0 * c["a_max"] * jnp.abs(wanted)) * 0.8)
+    action = jnp.clip(jnp.sign(wanted) * speed / c["v_max"], -1.0, 1.0)
+    return action * (1.0 - obs[..., 11:12])  # a crane that has set its module down stays
+
+
+def _mlp_init(key: chex.PRNGKey, sizes: tuple[int, ...], last_scale: float) -> list:
+    layers = []
+    keys = jax.random.split(key, len(sizes) - 1)
+    for i, (k, n_in, n_out) in enumerate(zip(keys, sizes[:-1], sizes[1:], strict=True)):
+        scale = last_scale if i == len(sizes) - 2 else jnp.sqrt(2.0)
+        w = jax.nn.initializers.orthogonal(scale)(k, (n_in, n_out), jnp.float32)
+        layers.append((w, jnp.zeros((n_out,), jnp.float32)))
+    return layers
+
+
+def _mlp(layers: list, x: chex.Array) -> chex.Array:
+    for w, b in layers[:-1]:
+        x = jnp.tanh(x @ w + b)
+    w, b = layers[-1]
+    return x @ w + b
+
+
+def init_network(
+    key: chex.PRNGKey, obs_size: int, hidden: tuple[int, ...], init_log_std: float
+) -> dict:
+    """One crane's actor-critic parameters."""
+    ka, kc = jax.random.split(key)
+    return {
+        "actor": _mlp_init(ka, (obs_size, *hidden, ACTION_SIZE), 0.01),
+        "critic": _mlp_init(kc, (obs_size, *hidden, 1), 1.0),
+        "log_std": jnp.full((ACTION_SIZE,), init_log_std, jnp.float32),
+    }
+
+
+def init_networks(
+    key: chex.PRNGKey,
+    n_nets: int,
+    obs_size: int,
+    hidden: tuple[int, ...],
+    init_log_std: float,
+    prior: dict | None = None,
+) -> dict:
+    """``n_nets`` networks stacked on a leading axis (and the scripted prior's crane limits)."""
+    keys = jax.random.split(key, n_nets)
+    nets = jax.vmap(lambda k: init_network(k, obs_size, hidden, init_log_std))(keys)
+    return nets if prior is None else nets | {"prior": prior}
+
+
+def normalise(stats: dict, obs: chex.Array) -> chex.Array:
+    """(obs - mean) / std, clipped to [-5, 5]; entries never seen varying pass through."""
+    seen = stats["var"] > VAR_FLOOR
+    mean = jnp.where(seen, stats["mean"], 0.0)
+    std = jnp.where(seen, jnp.sqrt(stats["var"] + 1e-8), 1.0)
+    return jnp.clip((obs - mean) / std, -5.0, 5.0)
+
+
+def apply_one(
+    net: dict, stats: dict, obs: chex.Array, prior: dict | None = None
+) -> tuple[chex.Array, chex.Array, chex.Array]:
+    """One crane's (mean (..., 3), log_std (3,), value (...,)) for observations (..., OBS_SIZE)."""
+    x = normalise(stats, obs)
+    mean = _mlp(net["actor"], x)
+    if prior is not None:
+        mean = mean + scripted_prior(prior, obs)
+    return mean, net["log_std"], _mlp(net["critic"], x)[..., 0]
+
+
+def apply(nets: dict, stats: dict, obs: chex.Array) -> tuple[chex.Array, chex.Array, chex.Array]:
+    """Every crane's outputs for observations (..., n_cranes, OBS_SIZE).
+
+    Returns mean (..., n, 3), log_std (n, 3), value (..., n). With one shared network
+    (``n_nets == 1``) both cranes use it.
+    """
+    n = obs.shape[-2]
+    prior = nets.get("prior")
+    nets = {k: v for k, v in nets.items() if k != "prior"}
+    n_nets = jax.tree_util.tree_leaves(nets)[0].shape[0]
+    if n_nets == 1:
+        nets = jax.tree_util.tree_map(lambda x: jnp.repeat(x, n, 0), nets)
+        stats = jax.tree_util.tree_map(lambda x: jnp.repeat(x, n, 0), stats)
+    crane_obs = jnp.moveaxis(obs, -2, 0)
+    mean, log_std, value = jax.vmap(apply_one)(nets, stats, crane_obs, prior)
+    return jnp.moveaxis(mean, 0, -2), log_std, jnp.moveaxis(value, 0, -1)
+
+
+def log_prob(mean: chex.Array, log_std: chex.Array, action: chex.Array) -> chex.Array:
+    """Gaussian log-density summed over the three drives."""
+    z = (action - mean) / jnp.exp(log_std)
+    return jnp.sum(-0.5 * z**2 - log_std - 0.5 * jnp.log(2 * jnp.pi), -1)
+
+
+def entropy(log_std: chex.Array) -> chex.Array:
+    """Gaussian entropy summed over the three drives, per crane."""
+    return jnp.sum(log_std + 0.5 * jnp.log(2 * jnp.pi * jnp.e), -1)
+
+
+def deterministic_action(nets: dict, stats: dict, obs: chex.Array) -> chex.Array:
+    """The policy's action without exploration noise: the mean, clipped to [-1, 1]."""
+    mean, _, _ = apply(nets, stats, obs)
+    return jnp.clip(mean, -1.0, 1.0)
+
+
+def init_stats(n_nets: int, obs_size: int) -> dict:
+    """Running observation statistics (mean, var, count) per network."""
+    return {
+        "mean": jnp.zeros((n_nets, obs_size), jnp.float32),
+        "var": jnp.zeros((n_nets, obs_size), jnp.float32),
+        "count": jnp.full((n_nets,), 1e-4, jnp.float32),
+    }
+
+
+def update_stats(stats: dict, obs: chex.Array, mask: chex.Array) -> dict:
+    """Merge a batch of observations (..., n, OBS_SIZE) with weights mask (..., n) (Chan et al.).
+
+    With one shared network both cranes' observations feed the same statistics.
+    """
+    n_nets = stats["mean"].shape[0]
+    x = obs.reshape(-1, obs.shape[-2], obs.shape[-1])
+    w = mask.reshape(-1, mask.shape[-1]).astype(jnp.float32)
+    if n_nets == 1:
+        x = x.reshape(-1, 1, x.shape[-1])
+        w = w.reshape(-1, 1)
+    count = jnp.sum(w, 0)  # (n_nets,)
+    safe = jnp.maximum(count, 1.0)[:, None]
+    mean = jnp.sum(x * w[..., None], 0) / safe
+    var = jnp.sum((x - mean) ** 2 * w[..., None], 0) / safe
+    total = stats["count"] + count
+    delta = mean - stats["mean"]
+    new_mean = stats["mean"] + delta * (count / total)[:, None]
+    m2 = (
+        stats["var"] * stats["count"][:, None]
+        + var * count[:, None]
+        + delta**2 * (stats["count"] * count / total)[:, None]
+    )
+    return {"mean": new_mean, "var": m2 / total[:, None], "count": total}

@@ -1,0 +1,392 @@
+"""PPO for one and two cranes, jitted end to end (PureJaxRL style).
+
+``train = make_train(config)`` returns a pure ``train(key) -> (state, metrics)``: one ``jax.jit``
+compiles the whole run (rollouts, GAE, clipped-objective epochs) as nested ``lax.scan``s. The
+curriculum runner uses the same pieces through ``PPO``: ``init``, ``updates`` (a fixed number of
+updates, the unit between checkpoints) and ``bc_updates`` (behavioural-cloning warm start).
+
+Two cranes are independent PPO learners (one network each, TowerCrane1 and TowerCrane2, each
+trained on the steps where its crane has a lift), or one shared network (``share_params``).
+Actions are a Gaussian clipped to [-1, 1] by the environment (see ``networks``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+
+import chex
+import jax
+import jax.numpy as jnp
+import optax
+
+from liftpath.env.core import DualCraneEnv
+from liftpath.env.observe import OBS_SIZE
+from liftpath.env.scripted import scripted_action
+from liftpath.env.types import EnvParams, EnvState, unpack_task
+from liftpath.learn import networks as nn
+
+
+@dataclass(frozen=True)
+class PPOConfig:
+    """Every knob of one PPO run (one curriculum stage)."""
+
+    num_envs: int = 256
+    """parallel environments per rollout"""
+    num_steps: int = 64
+    """control steps each environment runs per rollout (an update sees num_envs x num_steps)"""
+    update_epochs: int = 4
+    """passes over each rollout"""
+    num_minibatches: int = 4
+    """minibatches each pass is split into"""
+    gamma: float = 0.995
+    """discount per control step (0.5 s); the lift takes 250-600 steps"""
+    gae_lambda: float = 0.95
+    """GAE lambda"""
+    clip_eps: float = 0.2
+    """PPO ratio clipping"""
+    vf_coef: float = 0.5
+    """value-loss weight"""
+    ent_coef: float = 0.0
+    """entropy bonus weight"""
+    lr: float = 3e-4
+    """Adam learning rate (constant)"""
+    max_grad_norm: float = 0.5
+    """global gradient-norm clip"""
+    hidden: tuple[int, ...] = (64, 64)
+    """hidden layer widths of actor and critic (tanh)"""
+    init_log_std: float = -1.6
+    """initial log standard deviation of the action Gaussian (learned afterwards)"""
+    normalize_obs: bool = True
+    """normalise observations by running mean and variance (carried from stage to stage)"""
+    normalize_reward: bool = True
+    """divide rewards by the running standard deviation of the discounted return"""
+    reward_clip: float = 10.0
+    """clip normalised rewards to +-this"""
+    share_params: bool = False
+    """one network for both cranes instead of one per crane"""
+    residual: bool = True
+    """act as the scripted operator plus a learned correction (see ``networks``)"""
+    bc_updates: int = 0
+    """behavioural-cloning updates of the scripted operator before PPO (0: none)"""
+    bc_lr: float = 1e-3
+    """learning rate of the behavioural-cloning warm start"""
+    total_env_steps: int = 2_000_000
+    """environment steps of ``make_train``'s run (the runner stops stages on success instead)"""
+    stage: str = "c1"
+    """curriculum stage of ``make_train``'s environment"""
+    n_tasks: int = 256
+    """random training lifts of ``make_train``'s environment"""
+    task_seed: int = 0
+    """seed of those lifts"""
+    extra: dict = field(default_factory=dict, compare=False, hash=False)
+    """keywords for ``liftpath.env.make`` (e.g. ``max_steps``), used by ``make_train``"""
+
+    @property
+    def batch_size(self) -> int:
+        return self.num_envs * self.num_steps
+
+    @property
+    def n_nets(self) -> int:
+        return 1 if self.share_params else 2
+
+    @classmethod
+    def field_names(cls) -> tuple[str, ...]:
+        return tuple(f.name for f in fields(cls))
+
+
+@chex.dataclass
+class TrainState:
+    nets: dict  # (n_nets, ...) actor-critic parameters
+    opt_state: object  # Adam state
+    stats: dict  # (n_nets, OBS_SIZE) running observation mean and variance
+    ret_stats: dict  # (n,) running variance of the discounted return per crane
+    ret_acc: chex.Array  # (num_envs, n) discounted return so far
+    env_state: EnvState  # (num_envs, ...) environments
+    obs: chex.Array  # (num_envs, n, OBS_SIZE) current observations
+    key: chex.PRNGKey  # (2,)
+    update: chex.Array  # () int32 updates done in this stage
+
+
+def _active(env_state: EnvState, n: int) -> chex.Array:
+    return jax.vmap(lambda row: unpack_task(row, n).active)(env_state.task_row)
+
+
+def _merge(stats: dict, x: chex.Array, w: chex.Array) -> dict:
+    """Running mean/var (n,) of x (..., n) with weights w."""
+    count = jnp.sum(w, 0)
+    mean = jnp.sum(x * w, 0) / jnp.maximum(count, 1.0)
+    var = jnp.sum((x - mean) ** 2 * w, 0) / jnp.maximum(count, 1.0)
+    total = stats["count"] + count
+    delta = mean - stats["mean"]
+    m2 = stats["var"] * stats["count"] + var * count + delta**2 * stats["count"] * count / total
+    return {"mean": stats["mean"] + delta * count / total, "var": m2 / total, "count": total}
+
+
+class PPO:
+    """The pieces of a PPO run for one environment configuration (shapes fixed, values free)."""
+
+    def __init__(self, config: PPOConfig, env: DualCraneEnv) -> None:
+        self.cfg = config
+        self.env = env
+        self.n = env.n_cranes
+        self.tx = optax.chain(
+            optax.clip_by_global_norm(config.max_grad_norm), optax.adam(config.lr, eps=1e-5)
+        )
+        self.bc_tx = optax.chain(
+            optax.clip_by_global_norm(config.max_grad_norm), optax.adam(config.bc_lr, eps=1e-5)
+        )
+
+    # INITIALISE
+
+    def init(
+        self, key: chex.PRNGKey, env_params: EnvParams, carry: tuple[dict, dict] | None = None
+    ) -> TrainState:
+        """A fresh run; ``carry`` = (nets, observation statistics) from the previous stage."""
+        cfg = self.cfg
+        k_net, k_env, key = jax.random.split(key, 3)
+        if carry is None:
+            prior = nn.prior_constants(env_params.cranes) if cfg.residual else None
+            nets = nn.init_networks(
+                k_net, cfg.n_nets, OBS_SIZE, cfg.hidden, cfg.init_log_std, prior
+            )
+            stats = nn.init_stats(cfg.n_nets, OBS_SIZE)
+        else:
+            nets, stats = carry
+        obs, env_state = jax.vmap(self.env.reset, in_axes=(0, None))(
+            jax.random.split(k_env, cfg.num_envs), env_params
+        )
+        zeros = jnp.zeros((self.n,), jnp.float32)
+        return TrainState(
+            nets=nets,
+            opt_state=self.tx.init(nets),
+            stats=stats,
+            ret_stats={"mean": zeros, "var": zeros, "count": zeros + 1e-4},
+            ret_acc=jnp.zeros((cfg.num_envs, self.n), jnp.float32),
+            env_state=env_state,
+            obs=obs,
+            key=key,
+            update=jnp.zeros((), jnp.int32),
+        )
+
+    # COLLECT TRAJECTORIES
+
+    def _rollout(self, ts: TrainState, env_params: EnvParams, beta: chex.Array, teacher: bool):
+        cfg = self.cfg
+        step = jax.vmap(self.env.step, in_axes=(0, 0, 0, None))
+
+        def body(carry: tuple, _: None) -> tuple:
+            env_state, obs, ret_acc, ret_stats, key = carry
+            key, k_act, k_mix, k_step = jax.random.split(key, 4)
+            mask = _active(env_state, self.n)
+            mean, log_std, value = nn.apply(ts.nets, ts.stats, obs)
+            action = mean + jnp.exp(log_std) * jax.random.normal(k_act, mean.shape)
+            if teacher:
+                expert = jax.vmap(lambda s: scripted_action(env_params, s))(env_state)
+                use = jax.random.uniform(k_mix, (cfg.num_envs, 1, 1)) < beta
+                executed = jnp.where(use, expert, action)
+            else:
+                expert = action
+                executed = action
+            logp = nn.log_prob(mean, log_std, executed)
+            obs2, env_state2, reward, term, trunc, info = step(
+                jax.random.split(k_step, cfg.num_envs), env_state, executed, env_params
+            )
+            done = term | trunc
+            ret_acc = ret_acc * cfg.gamma + reward
+            ret_stats = _merge(ret_stats, ret_acc, mask.astype(jnp.float32))
+            ret_acc = jnp.where(done[:, None], 0.0, ret_acc)
+            out = {
+                "obs": obs,
+                "action": executed,
+                "expert": expert,
+                "logp": logp,
+                "value": value,
+                "reward": reward,
+                "done": done,
+                "mask": mask,
+                "ep_return": jnp.sum(info["episode_return"], -1),
+                "ep_length": info["episode_length"],
+                "success": info["success"],
+                "collision": info["collision"],
+            }
+            return (env_state2, obs2, ret_acc, ret_stats, key), out
+
+        key, k_roll = jax.random.split(ts.key)
+        carry = (ts.env_state, ts.obs, ts.ret_acc, ts.ret_stats, k_roll)
+        (env_state, obs, ret_acc, ret_stats, _), traj = jax.lax.scan(
+            body, carry, None, length=cfg.num_steps
+        )
+        ts = ts.replace(env_state=env_state, obs=obs, ret_acc=ret_acc, key=key)
+        if cfg.normalize_reward:
+            ts = ts.replace(ret_stats=ret_stats)
+            scale = jnp.sqrt(ret_stats["var"] + 1e-8)
+            traj["reward"] = jnp.clip(traj["reward"] / scale, -cfg.reward_clip, cfg.reward_clip)
+        return ts, traj
+
+    # CALCULATE ADVANTAGE
+
+    def _gae(self, ts: TrainState, traj: dict) -> tuple[chex.Array, chex.Array]:
+        cfg = self.cfg
+        _, _, last_value = nn.apply(ts.nets, ts.stats, ts.obs)
+
+        def body(carry: tuple, t: dict) -> tuple:
+            adv, next_value = carry
+            not_done = 1.0 - t["done"][:, None].astype(jnp.float32)
+            delta = t["reward"] + cfg.gamma * next_value * not_done - t["value"]
+            adv = delta + cfg.gamma * cfg.gae_lambda * not_done * adv
+            return (adv, t["value"]), adv
+
+        sub = {k: traj[k] for k in ("reward", "done", "value")}
+        _, adv = jax.lax.scan(body, (jnp.zeros_like(last_value), last_value), sub, reverse=True)
+        return adv, adv + traj["value"]
+
+    # UPDATE NETWORK
+
+    def _epochs(self, ts: TrainState, batch: dict, loss_fn: object, tx: object) -> tuple:
+        cfg = self.cfg
+        size = cfg.batch_size
+        batch = jax.tree_util.tree_map(lambda x: x.reshape(size, *x.shape[2:]), batch)
+        grad_fn = jax.value_and_grad(loss_fn, has_aux=True)
+
+        def minibatch(carry: tuple, mb: dict) -> tuple:
+            nets, opt_state = carry
+            (_, aux), grads = grad_fn(nets, ts.stats, mb)
+            updates, opt_state = tx.update(grads, opt_state, nets)
+            return (optax.apply_updates(nets, updates), opt_state), aux
+
+        def epoch(carry: tuple, key: chex.PRNGKey) -> tuple:
+            perm = jax.random.permutation(key, size)
+            mbs = jax.tree_util.tree_map(
+                lambda x: x[perm].reshape(cfg.num_minibatches, -1, *x.shape[1:]), batch
+            )
+            return jax.lax.scan(minibatch, carry, mbs)
+
+        key, k_ep = jax.random.split(ts.key)
+        (nets, opt_state), aux = jax.lax.scan(
+            epoch, (ts.nets, ts.opt_state), jax.random.split(k_ep, cfg.update_epochs)
+        )
+        return ts.replace(nets=nets, opt_state=opt_state, key=key), jax.tree_util.tree_map(
+            jnp.mean, aux
+        )
+
+    def _ppo_loss(self, nets: dict, stats: dict, mb: dict) -> tuple:
+        cfg = self.cfg
+        mean, log_std, value = nn.apply(nets, stats, mb["obs"])
+        logp = nn.log_prob(mean, log_std, mb["action"])
+        w = mb["mask"].astype(jnp.float32)  # (M, n)
+        count = jnp.maximum(jnp.sum(w, 0), 1.0)
+
+        def masked_mean(x: chex.Array) -> chex.Array:
+            return jnp.sum(x * w, 0) / count
+
+        adv = mb["adv"]
+        adv_mean = masked_mean(adv)
+        adv_std = jnp.sqrt(masked_mean((adv - adv_mean) ** 2)) + 1e-8
+        adv = (adv - adv_mean) / adv_std
+        ratio = jnp.exp(logp - mb["logp"])
+        pg = -jnp.minimum(ratio * adv, jnp.clip(ratio, 1 - cfg.clip_eps, 1 + cfg.clip_eps) * adv)
+        v_loss = 0.5 * (value - mb["ret"]) ** 2
+        ent = nn.entropy(log_std)
+        per_crane = masked_mean(pg) + cfg.vf_coef * masked_mean(v_loss) - cfg.ent_coef * ent
+        used = jnp.sum(w, 0) > 0
+        total = jnp.sum(jnp.where(used, per_crane, 0.0))
+        aux = {
+            "policy_loss": jnp.mean(masked_mean(pg)),
+            "value_loss": jnp.mean(masked_mean(v_loss)),
+            "entropy": jnp.mean(ent),
+            "approx_kl": jnp.mean(masked_mean((ratio - 1) - (logp - mb["logp"]))),
+        }
+        return total, aux
+
+    def _bc_loss(self, nets: dict, stats: dict, mb: dict) -> tuple:
+        mean, _, value = nn.apply(nets, stats, mb["obs"])
+        w = mb["mask"].astype(jnp.float32)
+        count = jnp.maximum(jnp.sum(w), 1.0)
+        bc = jnp.sum(jnp.mean((mean - mb["expert"]) ** 2, -1) * w) / count
+        v_loss = jnp.sum(0.5 * (value - mb["ret"]) ** 2 * w) / count
+        return bc + self.cfg.vf_coef * v_loss, {"bc_loss": bc, "value_loss": v_loss}
+
+    def _finish(self, ts: TrainState, traj: dict) -> TrainState:
+        if self.cfg.normalize_obs:
+            ts = ts.replace(stats=nn.update_stats(ts.stats, traj["obs"], traj["mask"]))
+        return ts.replace(update=ts.update + 1)
+
+    @staticmethod
+    def _episode_metrics(traj: dict) -> dict:
+        done = traj["done"].astype(jnp.float32)
+        n_done = jnp.sum(done)
+        safe = jnp.maximum(n_done, 1.0)
+        return {
+            "episodes": n_done,
+            "return": jnp.sum(traj["ep_return"] * done) / safe,
+            "length": jnp.sum(traj["ep_length"] * done) / safe,
+            "success": jnp.sum(traj["success"] * done) / safe,
+            "collision": jnp.sum(traj["collision"] * done) / safe,
+        }
+
+    def update(self, ts: TrainState, env_params: EnvParams) -> tuple[TrainState, dict]:
+        """One PPO update: a rollout, GAE, the clipped-objective epochs."""
+        ts, traj = self._rollout(ts, env_params, jnp.float32(0.0), teacher=False)
+        adv, ret = self._gae(ts, traj)
+        batch = {k: traj[k] for k in ("obs", "action", "logp", "mask")} | {"adv": adv, "ret": ret}
+        ts, aux = self._epochs(ts, batch, self._ppo_loss, self.tx)
+        return self._finish(ts, traj), self._episode_metrics(traj) | aux
+
+    def bc_update(
+        self, ts: TrainState, env_params: EnvParams, beta: chex.Array, opt_state: object
+    ) -> tuple[TrainState, object, dict]:
+        """One behavioural-cloning update (DAgger): the scripted operator acts with probability
+        ``beta`` per environment and step, the student otherwise; every visited state is labelled
+        with the operator's action. The critic learns the returns of those rollouts."""
+        ts, traj = self._rollout(ts, env_params, beta, teacher=True)
+        _, ret = self._gae(ts, traj)
+        batch = {k: traj[k] for k in ("obs", "expert", "mask")} | {"ret": ret}
+        ppo_opt = ts.opt_state
+        ts, aux = self._epochs(ts.replace(opt_state=opt_state), batch, self._bc_loss, self.bc_tx)
+        bc_opt = ts.opt_state
+        ts = self._finish(ts.replace(opt_state=ppo_opt), traj).replace(update=ts.update)
+        return ts, bc_opt, self._episode_metrics(traj) | aux
+
+    def updates(self, ts: TrainState, env_params: EnvParams, n: int) -> tuple[TrainState, dict]:
+        """``n`` PPO updates in one scan; metrics have a leading axis of n."""
+        return jax.lax.scan(lambda s, _: self.update(s, env_params), ts, None, length=n)
+
+    def bc_updates(self, ts: TrainState, env_params: EnvParams, n: int) -> tuple[TrainState, dict]:
+        """``n`` behavioural-cloning updates, beta falling from 1 to 0 over the first half."""
+        opt_state = self.bc_tx.init(ts.nets)
+
+        def body(carry: tuple, i: chex.Array) -> tuple:
+            s, o = carry
+            beta = jnp.clip(1.0 - 2.0 * i / jnp.maximum(n, 1), 0.0, 1.0)
+            s, o, m = self.bc_update(s, env_params, beta, o)
+            return (s, o), m
+
+        (ts, _), metrics = jax.lax.scan(body, (ts, opt_state), jnp.arange(n, dtype=jnp.float32))
+        return ts.replace(opt_state=self.tx.init(ts.nets)), metrics
+
+
+def make_train(config: PPOConfig, env_params: EnvParams | None = None) -> object:
+    """A pure ``train(key) -> (TrainState, metrics)`` for ``config`` (jit it whole).
+
+    Example::
+
+        train = jax.jit(make_train(PPOConfig(total_env_steps=500_000)))
+        state, metrics = train(jax.random.PRNGKey(0))
+    """
+    from liftpath.env.core import make
+
+    env, params = make(
+        stage=config.stage, n_tasks=config.n_tasks, seed=config.task_seed, **config.extra
+    )
+    if env_params is not None:
+        params = env_params
+    ppo = PPO(config, env)
+    n_updates = max(1, config.total_env_steps // config.batch_size)
+
+    def train(key: chex.PRNGKey) -> tuple[TrainState, dict]:
+        ts = ppo.init(key, params)
+        if config.bc_updates:
+            ts, _ = ppo.bc_updates(ts, params, config.bc_updates)
+        return ppo.updates(ts, params, n_updates)
+
+    return train

@@ -1,0 +1,1 @@
+"""Planning: classical planners and the timing of lift paths."""
