@@ -18,6 +18,7 @@ from rich.console import Console
 from rich.table import Table
 
 from liftpath.errors import LiftpathError
+from liftpath.learn import commands as learn_commands
 from liftpath.site.ifc_cli import site_from_ifc_command
 from liftpath.viewer.command import view as view_command
 
@@ -31,6 +32,8 @@ site_app = typer.Typer(help="Site files: write, check and describe them.", no_ar
 app.add_typer(site_app, name="site")
 site_app.command("from-ifc")(site_from_ifc_command)
 app.command("view")(view_command)
+app.command("train")(learn_commands.train_command)
+app.command("evaluate")(learn_commands.evaluate_command)
 console = Console(width=max(Console().width, 120))
 
 SiteArg = Annotated[

@@ -28,24 +28,24 @@ from liftpath.env.core import DualCraneEnv, _initial_state
 from liftpath.env.types import EnvParams, EnvState, unpack_task
 from liftpath.plan.timing import move_time
 
-Policy = Callable[[chex.Array, EnvState], chex.Array]
-"""(obs (B, n, OBS_SIZE), state (B, ...)) -> actions (B, n, 3)"""
+Policy = Callable[[object, chex.Array, EnvState], chex.Array]
+"""(policy parameters, obs (B, n, OBS_SIZE), state (B, ...)) -> actions (B, n, 3)"""
 
 
-def run_episodes(
-    env: DualCraneEnv, params: EnvParams, policy: Policy, n_episodes: int
-) -> dict[str, np.ndarray]:
-    """Run ``n_episodes`` (episode i on task i mod pool size); per-episode arrays."""
+def episode_runner(env: DualCraneEnv, policy: Policy, n_episodes: int) -> Callable:
+    """A jitted ``run(policy_params, env_params) -> per-episode arrays`` (compiled once).
+
+    Episode i runs task i mod pool size, without noise, until every episode has ended.
+    """
     n = env.n_cranes
-    pool = params.task_table.shape[0]
-    tasks = jnp.arange(n_episodes) % pool
     step = jax.vmap(env.step_no_reset, in_axes=(0, 0, None))
 
-    def run(tasks: chex.Array) -> dict:
+    def run(theta: object, params: EnvParams) -> dict:
+        tasks = jnp.arange(n_episodes) % params.task_table.shape[0]
         state = jax.vmap(lambda i: _initial_state(params, i))(tasks)
         obs = params.tasks.start_obs[tasks]
         present = jax.vmap(lambda r: unpack_task(r, n).present)(state.task_row)
-        b = tasks.shape[0]
+        b = n_episodes
         init = {
             "over": jnp.zeros((b,), bool),
             "success": jnp.zeros((b,), bool),
@@ -56,15 +56,14 @@ def run_episodes(
             "min_internal": jnp.full((b,), jnp.inf),
         }
 
-        def body(carry: tuple, _: None) -> tuple:
-            state, obs, acc = carry
-            action = policy(obs, state)
+        def body(carry: tuple) -> tuple:
+            state, obs, acc, i = carry
+            action = policy(theta, obs, state)
             obs2, state2, _, term, trunc, info = step(state, action, params)
             live = ~acc["over"]
             ext = jnp.min(jnp.where(present, info["external_clearance"], jnp.inf), -1)
-            both = jnp.all(present, -1)
             internal = jnp.min(info["internal_clearance"].reshape(b, -1), -1)
-            internal = jnp.where(both, internal, jnp.inf)
+            internal = jnp.where(jnp.all(present, -1), internal, jnp.inf)
             ended = live & (term | trunc)
             acc = {
                 "over": acc["over"] | term | trunc,
@@ -86,15 +85,23 @@ def run_episodes(
                 shape = (-1,) + (1,) * (old.ndim - 1)
                 return jnp.where(live.reshape(shape), new, old)
 
-            state = jax.tree_util.tree_map(keep, state, state2)
-            obs = keep(obs, obs2)
-            return (state, obs, acc), None
+            return jax.tree_util.tree_map(keep, state, state2), keep(obs, obs2), acc, i + 1
 
-        (_, _, acc), _ = jax.lax.scan(body, (state, obs, init), None, length=params.max_steps)
-        return acc
+        def going(carry: tuple) -> chex.Array:
+            return ~jnp.all(carry[2]["over"]) & (carry[3] < params.max_steps)
 
-    out = jax.jit(run)(tasks)
-    return {k: np.asarray(v) for k, v in out.items()} | {"task": np.asarray(tasks)}
+        _, _, acc, _ = jax.lax.while_loop(going, body, (state, obs, init, jnp.int32(0)))
+        return acc | {"task": tasks}
+
+    return jax.jit(run)
+
+
+def run_episodes(
+    env: DualCraneEnv, params: EnvParams, policy: Policy, theta: object, n_episodes: int
+) -> dict[str, np.ndarray]:
+    """Run ``n_episodes`` of ``policy`` with parameters ``theta``; per-episode arrays."""
+    out = episode_runner(env, policy, n_episodes)(theta, params)
+    return {k: np.asarray(v) for k, v in out.items()}
 
 
 def summarise(params: EnvParams, episodes: dict[str, np.ndarray]) -> dict[str, float]:
@@ -130,21 +137,21 @@ def summarise(params: EnvParams, episodes: dict[str, np.ndarray]) -> dict[str, f
 
 
 def evaluate(
-    env: DualCraneEnv, params: EnvParams, policy: Policy, n_episodes: int
+    env: DualCraneEnv, params: EnvParams, policy: Policy, theta: object, n_episodes: int
 ) -> dict[str, float]:
     """Run and summarise ``n_episodes`` held-out episodes."""
-    return summarise(params, run_episodes(env, params, policy, n_episodes))
+    return summarise(params, run_episodes(env, params, policy, theta, n_episodes))
 
 
-def network_policy(nets: dict, stats: dict) -> Policy:
-    """The deterministic policy of trained networks."""
+def network_policy(theta: tuple[dict, dict], obs: chex.Array, state: EnvState) -> chex.Array:
+    """The deterministic policy of trained networks; ``theta`` = (nets, observation stats)."""
     from liftpath.learn.networks import deterministic_action
 
-    return lambda obs, state: deterministic_action(nets, stats, obs)
+    return deterministic_action(theta[0], theta[1], obs)
 
 
-def scripted_policy(params: EnvParams) -> Policy:
-    """The scripted three-phase operator (``liftpath.env.scripted``)."""
+def scripted_policy(theta: EnvParams, obs: chex.Array, state: EnvState) -> chex.Array:
+    """The scripted three-phase operator (``liftpath.env.scripted``); ``theta`` = env params."""
     from liftpath.env.scripted import scripted_action
 
-    return lambda obs, state: jax.vmap(lambda s: scripted_action(params, s))(state)
+    return jax.vmap(lambda s: scripted_action(theta, s))(state)

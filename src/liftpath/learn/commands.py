@@ -1,0 +1,164 @@
+"""The ``liftpath train`` and ``liftpath evaluate`` commands."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from liftpath.errors import LiftpathError
+
+
+class _Bar:
+    """A rich progress bar fed by the runner's reports."""
+
+    def __init__(self, console: Console) -> None:
+        self.console = console
+        self.progress = Progress(
+            TextColumn("[bold]{task.fields[stage]}"),
+            BarColumn(),
+            TextColumn("{task.completed:>11,.0f} steps"),
+            TextColumn("{task.fields[sps]:>7,.0f}/s"),
+            TextColumn("return {task.fields[ret]:>8.1f}"),
+            TextColumn("success {task.fields[succ]}"),
+            TextColumn("collision {task.fields[coll]}"),
+            TimeElapsedColumn(),
+            console=console,
+        )
+        self.tasks: dict[str, int] = {}
+
+    def __call__(self, event: dict) -> None:
+        stage = event["stage"]
+        if event["event"] == "stage_end":
+            s = event["summary"]
+            h = s["held_out"]
+            verdict = "passed" if s["passed"] else "NOT passed"
+            self.console.print(
+                f"{stage}: {verdict} in {s['wall_time_s']:.0f} s, "
+                f"{s['env_steps']:,} steps ({s['steps_per_second']:,.0f}/s); held out: success "
+                f"{h['success_rate']:.1%}, collision {h['collision_rate']:.1%}",
+                highlight=False,
+            )
+            return
+        if stage not in self.tasks:
+            self.tasks[stage] = self.progress.add_task(
+                "", total=event["max_steps"], stage=stage, sps=0, ret=0.0, succ="-", coll="-"
+            )
+        ev, train = event["held_out"], event["train"]
+
+        def rate(held: str, trained: str) -> str:
+            text = f"{train[trained]:.0%}" if train[trained] == train[trained] else "-"
+            return text + (f" (held out {ev[held]:.0%})" if ev else "")
+
+        self.progress.update(
+            self.tasks[stage],
+            completed=event["steps"],
+            sps=event["sps"],
+            ret=train["return"] if train["return"] == train["return"] else 0.0,
+            succ=rate("success", "success"),
+            coll=rate("collision", "collision"),
+        )
+
+
+def train_command(
+    stage: Annotated[str, typer.Option("--stage", help="c1, c2, c3 or all")] = "all",
+    config: Annotated[
+        Path | None, typer.Option("--config", help="curriculum config (YAML or JSON)")
+    ] = None,
+    out: Annotated[Path, typer.Option("-o", "--out", help="run folder")] = Path("runs/train"),
+    resume: Annotated[
+        Path | None, typer.Option("--resume", help="continue the run in this folder")
+    ] = None,
+    init: Annotated[
+        str | None,
+        typer.Option("--init", help="start from this policy folder (or 'bundled')"),
+    ] = None,
+) -> None:
+    """Train crane policies through the curriculum C1 -> C2 -> C3 (PPO, jitted)."""
+    from liftpath.learn.config import load_config
+    from liftpath.learn.policy import load_policy
+    from liftpath.learn.runner import Curriculum, stages_for
+
+    console = Console(stderr=True)
+    bar = _Bar(console)
+    if resume is not None:
+        if config is not None:
+            raise LiftpathError("--resume continues a run with its own config; drop --config")
+        run = Curriculum.resume(resume, bar)
+    else:
+        start = None
+        if init is not None:
+            nets, stats, _ = load_policy(init)
+            start = (nets, stats)
+        run = Curriculum(load_config(config), out, stages_for(stage), start, bar)
+    with bar.progress:
+        results = run.run(resume=resume is not None)
+    folder = resume if resume is not None else out
+    console.print(f"policies, curves and summaries in {folder}", highlight=False)
+    sys.stdout.write(json.dumps(results, indent=2) + "\n")
+
+
+def evaluate_command(
+    policy: Annotated[
+        str, typer.Option("--policy", help="policy folder, or 'bundled'")
+    ] = "bundled",
+    stage: Annotated[str, typer.Option("--stage", help="c1, c2 or c3")] = "c3",
+    episodes: Annotated[int, typer.Option("--episodes", min=1, help="held-out episodes")] = 1000,
+    seed: Annotated[int, typer.Option("--seed", help="seed of the random lifts")] = 1,
+    site: Annotated[
+        Path | None, typer.Option("--site", help="site file (case study if unset)")
+    ] = None,
+    tasks: Annotated[str, typer.Option("--tasks", help="random or casestudy")] = "random",
+    as_json: Annotated[bool, typer.Option("--json", help="print JSON")] = False,
+) -> None:
+    """Evaluate policies on random lifts: success, collisions, least clearances, lift time."""
+    from liftpath.env.core import make
+    from liftpath.learn.evaluate import evaluate, network_policy, scripted_policy
+    from liftpath.learn.policy import load_policy
+
+    if stage not in ("c1", "c2", "c3"):
+        raise LiftpathError(f"--stage: unknown stage {stage!r} (c1, c2 or c3)")
+    env, params = make(
+        site=None if site is None else str(site),
+        stage=stage,
+        tasks=tasks,
+        n_tasks=episodes,
+        seed=seed,
+    )
+    if policy == "scripted":
+        result = evaluate(env, params, scripted_policy, params, episodes)
+    else:
+        nets, stats, _ = load_policy(policy)
+        result = evaluate(env, params, network_policy, (nets, stats), episodes)
+    result = {"policy": policy, "stage": stage, "seed": seed} | result
+    if as_json:
+        sys.stdout.write(json.dumps(result, indent=2) + "\n")
+        return
+    table = Table(title=f"{policy} policy, stage {stage}, {episodes} episodes (seed {seed})")
+    table.add_column("measure")
+    table.add_column("value", justify="right")
+    rows = [
+        ("success rate", _pct(result["success_rate"])),
+        ("collision rate", _pct(result["collision_rate"])),
+        ("least external clearance [m]", _num(result["min_external_clearance_m"])),
+        ("least internal clearance [m]", _num(result["min_internal_clearance_m"])),
+        ("mean lift time [s]", _num(result["mean_lift_time_s"], 1)),
+        ("lift time / time-optimal bound", _num(result["lift_time_ratio"])),
+    ]
+    for row in rows:
+        table.add_row(*row)
+    Console().print(table)
+
+
+def _pct(x: float) -> str:
+    return f"{x:.1%}"
+
+
+def _num(x: float | None, digits: int = 2) -> str:
+    return "-" if x is None else f"{x:.{digits}f}"

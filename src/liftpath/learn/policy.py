@@ -1,0 +1,80 @@
+"""Trained policies on disk: ``policy.npz`` (networks and observation statistics, bit for bit) and
+``policy.json`` (what the networks are and what they observe), in one folder.
+
+The bundled case-study policies live in ``liftpath/policies/`` in the same format.
+"""
+
+from __future__ import annotations
+
+import json
+from importlib import resources
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+
+from liftpath.env.observe import OBS_SIZE
+from liftpath.errors import LiftpathError
+from liftpath.files import atomic_write
+from liftpath.learn import checkpoint
+from liftpath.learn import networks as nn
+
+FORMAT = "liftpath-policy/1"
+CRANE_NAMES = ("TowerCrane1", "TowerCrane2")
+
+
+def save_policy(folder: str | Path, nets: dict, stats: dict, info: dict) -> Path:
+    """Write a policy folder; ``info`` (stage, site, metrics) goes into the JSON sidecar."""
+    folder = Path(folder)
+    n_nets = int(jax.tree_util.tree_leaves(nets["actor"])[0].shape[0])
+    hidden = [int(w.shape[-1]) for w, _ in nets["actor"][:-1]]
+    sidecar = {
+        "format": FORMAT,
+        "networks": list(CRANE_NAMES[:n_nets]) if n_nets == 2 else ["shared"],
+        "obs_size": OBS_SIZE,
+        "obs_layout": "liftpath.env.observe (28 entries, the other-crane block zero in C1)",
+        "hidden": hidden,
+        "activation": "tanh",
+        "residual": "prior" in nets,
+        "action": "clip(mean, -1, 1): slew, trolley, hoist; mean = actor(normalised obs)"
+        + (" + scripted operator(obs)" if "prior" in nets else ""),
+        "normalisation": "clip((obs - mean) / sqrt(var + 1e-8), -5, 5) where var > 1e-6",
+        **info,
+    }
+    checkpoint.save(folder / "policy.npz", {"nets": nets, "stats": stats}, sidecar)
+    atomic_write(folder / "policy.json", json.dumps(sidecar, indent=2) + "\n")
+    return folder
+
+
+def bundled_folder() -> Path:
+    """The folder of the policies shipped with liftpath."""
+    return Path(str(resources.files("liftpath") / "policies"))
+
+
+def load_policy(folder: str | Path) -> tuple[dict, dict, dict]:
+    """(nets, stats, sidecar) of a policy folder, or of ``bundled``."""
+    folder = bundled_folder() if str(folder) == "bundled" else Path(folder)
+    path = folder / "policy.npz"
+    meta, arrays = checkpoint.read(path)
+    if meta.get("format") != FORMAT:
+        raise LiftpathError(f"{path}: not a {FORMAT} file")
+    n_nets = len(meta["networks"])
+    prior = None
+    if meta["residual"]:
+        n = arrays["tree['nets']['prior']['h_min']"].shape[0]
+        prior = {
+            "h_min": jnp.zeros(n),
+            "r_max": jnp.zeros(n),
+            "h_max": jnp.zeros(n),
+            "v_max": jnp.zeros((n, 3)),
+            "a_max": jnp.zeros((n, 3)),
+        }
+    template = {
+        "nets": nn.init_networks(
+            jax.random.PRNGKey(0), n_nets, OBS_SIZE, tuple(meta["hidden"]), 0.0, prior
+        ),
+        "stats": nn.init_stats(n_nets, OBS_SIZE),
+    }
+    tree = checkpoint.restore(path, template, arrays)
+    tree = jax.tree_util.tree_map(jnp.asarray, tree)
+    return tree["nets"], tree["stats"], meta

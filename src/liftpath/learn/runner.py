@@ -1,0 +1,327 @@
+"""The curriculum runner: C1 -> C2 -> C3, each stage from the previous stage's weights, each
+ending when its held-out success criterion is met (or at its step budget).
+
+A run folder holds ``config.json`` (the resolved config), ``checkpoint.npz`` (the latest
+checkpoint), ``tb/`` (TensorBoard events) and per stage ``<stage>/curve.png``,
+``<stage>/summary.json`` and ``<stage>/policy/``; ``policy/`` is the last finished stage's.
+
+Determinism: training advances in chunks of ``updates_per_chunk`` jitted PPO updates, and checks,
+logs and checkpoints happen only between chunks, so a run resumed from a checkpoint computes the
+same chunks on the same states as one left alone and ends with the same result.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from liftpath.env.core import make
+from liftpath.errors import LiftpathError
+from liftpath.files import atomic_write
+from liftpath.learn import checkpoint
+from liftpath.learn.config import STAGE_ORDER, CurriculumConfig, StageConfig, config_from_dict
+from liftpath.learn.evaluate import episode_runner, network_policy, summarise
+from liftpath.learn.plots import learning_curve
+from liftpath.learn.policy import save_policy
+from liftpath.learn.ppo import PPO, TrainState
+from liftpath.learn.tensorboard import SummaryWriter
+
+HISTORY_KEYS = ("env_steps", "episodes", "return", "length", "success", "collision")
+EVAL_KEYS = ("env_steps", "success", "collision", "min_external", "min_internal")
+Reporter = Callable[[dict], None]
+
+
+def stages_for(stage: str) -> list[str]:
+    """``all`` -> every stage in order, else the one named."""
+    if stage == "all":
+        return list(STAGE_ORDER)
+    if stage not in STAGE_ORDER:
+        raise LiftpathError(f"--stage: unknown stage {stage!r} (c1, c2, c3 or all)")
+    return [stage]
+
+
+class Curriculum:
+    """One curriculum run in a folder. ``Curriculum(config, folder, stages).run()``."""
+
+    def __init__(
+        self,
+        config: CurriculumConfig,
+        folder: str | Path,
+        stages: list[str],
+        init: tuple[dict, dict] | None = None,
+        report: Reporter | None = None,
+    ) -> None:
+        self.config = config
+        self.folder = Path(folder)
+        self.stages = stages
+        self.init = init
+        self.report = report or (lambda _: None)
+        self._site = None
+        self._compiled: dict = {}
+
+    # SETUP
+
+    def _env(self, stage: str, seed: int, n: int) -> tuple:
+        return make(
+            site=self.config.site,
+            stage=stage,
+            n_tasks=n,
+            seed=seed,
+            max_steps=self.config.max_steps,
+        )
+
+    def _fns(self, ppo: PPO, n_eval: int) -> tuple:
+        key = (ppo.cfg, n_eval)
+        if key not in self._compiled:
+            chunk = jax.jit(lambda ts, p: ppo.updates(ts, p, self.config.updates_per_chunk))
+            bc = jax.jit(lambda ts, p: ppo.bc_updates(ts, p, ppo.cfg.bc_updates))
+            evaluate = episode_runner(ppo.env, network_policy, n_eval)
+            self._compiled[key] = (chunk, bc, evaluate)
+        return self._compiled[key]
+
+    @classmethod
+    def resume(cls, folder: str | Path, report: Reporter | None = None) -> Curriculum:
+        """The run of a folder written by an earlier ``run`` (interrupted or not)."""
+        folder = Path(folder)
+        path = folder / "config.json"
+        try:
+            saved = json.loads(path.read_text())
+        except FileNotFoundError as e:
+            raise LiftpathError(f"{path}: no run to resume there (config.json is missing)") from e
+        except (OSError, ValueError) as e:
+            raise LiftpathError(f"{path}: not a readable run config ({e})") from e
+        if not isinstance(saved, dict) or "config" not in saved or "stages" not in saved:
+            raise LiftpathError(f"{path}: not a liftpath run config")
+        run = cls(
+            config_from_dict(saved["config"], str(path)), folder, saved["stages"], None, report
+        )
+        return run
+
+    # RUN
+
+    def run(self, resume: bool = False) -> dict:
+        """Train every stage; returns {stage: summary}."""
+        cfg = self.config
+        self.folder.mkdir(parents=True, exist_ok=True)
+        state = self._load() if resume else None
+        if state is None:
+            config_text = json.dumps({"config": cfg.to_dict(), "stages": self.stages}, indent=2)
+            atomic_write(self.folder / "config.json", config_text + "\n")
+        writer = SummaryWriter(self.folder / "tb")
+        results = dict(state["meta"]["results"]) if state else {}
+        carry = self.init
+        try:
+            for index, stage in enumerate(self.stages):
+                if stage in results:
+                    carry = state["carry"] if state and state["meta"]["stage"] == stage else carry
+                    continue
+                here = state if state and state["meta"]["stage"] == stage else None
+                results[stage], carry = self._stage(index, stage, carry, here, results, writer)
+                state = None
+        finally:
+            writer.close()
+        return results
+
+    def _stage(
+        self,
+        index: int,
+        stage: str,
+        carry: tuple | None,
+        resumed: dict | None,
+        results: dict,
+        writer: SummaryWriter,
+    ) -> tuple[dict, tuple]:
+        cfg = self.config
+        setup = time.perf_counter()
+        scfg = cfg.stages.get(stage, StageConfig())
+        pcfg = cfg.stage_ppo(stage) if stage in cfg.stages else cfg.ppo
+        env, params = self._env(stage, cfg.task_seed + index, cfg.n_tasks)
+        _, eval_params = self._env(stage, cfg.eval_seed + index, cfg.eval_episodes)
+        ppo = PPO(pcfg, env)
+        chunk_fn, bc_fn, eval_fn = self._fns(ppo, cfg.eval_episodes)
+        key = jax.random.fold_in(jax.random.PRNGKey(cfg.seed), index)
+        run = _StageRun(stage=stage, results=results)
+        if resumed is None:
+            run.ts = ppo.init(key, params, carry)
+            if pcfg.bc_updates:
+                run.ts, _ = bc_fn(run.ts, params)
+                run.bc_steps = pcfg.bc_updates * pcfg.batch_size
+            run.wall = time.perf_counter() - setup
+        else:
+            run.ts = resumed["ts"]
+            run.chunk, run.wall, run.bc_steps = (
+                resumed["meta"][k] for k in ("chunk", "wall_s", "bc_steps")
+            )
+            for k in HISTORY_KEYS:
+                run.history[k] = list(resumed["extra"][f"history/{k}"])
+            for k in EVAL_KEYS:
+                run.evals[k] = list(resumed["extra"][f"evals/{k}"])
+        per_chunk = cfg.updates_per_chunk * pcfg.batch_size
+        max_chunks = max(1, -(-(scfg.max_env_steps - run.bc_steps) // per_chunk))
+        last_eval = {k: v[-1] for k, v in run.evals.items()} if run.evals["env_steps"] else None
+        passed = False
+        while run.chunk < max_chunks and not passed:
+            t0 = time.perf_counter()
+            run.ts, metrics = chunk_fn(run.ts, params)
+            metrics = jax.device_get(metrics)
+            run.chunk += 1
+            steps = run.bc_steps + run.chunk * per_chunk
+            for u in range(cfg.updates_per_chunk):
+                run.history["env_steps"].append(steps - per_chunk + (u + 1) * pcfg.batch_size)
+                for k in HISTORY_KEYS[1:]:
+                    run.history[k].append(float(metrics[k][u]))
+            if run.chunk % cfg.eval_every == 0 or run.chunk == max_chunks:
+                theta = (run.ts.nets, run.ts.stats)
+                summary = summarise(eval_params, jax.device_get(eval_fn(theta, eval_params)))
+                last_eval = {
+                    "env_steps": steps,
+                    "success": summary["success_rate"],
+                    "collision": summary["collision_rate"],
+                    "min_external": _num(summary["min_external_clearance_m"]),
+                    "min_internal": _num(summary["min_internal_clearance_m"]),
+                }
+                for k in EVAL_KEYS:
+                    run.evals[k].append(last_eval[k])
+                passed = (
+                    steps >= scfg.min_env_steps
+                    and summary["success_rate"] >= scfg.success
+                    and summary["collision_rate"] <= scfg.max_collision
+                )
+            run.wall += time.perf_counter() - t0
+            self._log(writer, stage, metrics, steps, last_eval, run.wall, scfg.max_env_steps)
+            if run.chunk % cfg.checkpoint_every == 0 and not passed and run.chunk < max_chunks:
+                self._save(run, finished=False)
+        run.passed = passed
+        run.steps = run.bc_steps + run.chunk * per_chunk
+        return self._finish(run, scfg, eval_fn, eval_params)
+
+    def _finish(
+        self, run: _StageRun, scfg: StageConfig, eval_fn: Callable, eval_params: object
+    ) -> tuple[dict, tuple]:
+        """Held-out figures, the stage's policy, curve, summary and checkpoint."""
+        cfg = self.config
+        folder = self.folder / run.stage
+        t0 = time.perf_counter()
+        theta = (run.ts.nets, run.ts.stats)
+        final = summarise(eval_params, jax.device_get(eval_fn(theta, eval_params)))
+        run.wall += time.perf_counter() - t0
+        summary = {
+            "stage": run.stage,
+            "passed": bool(run.passed),
+            "criterion": {"success": scfg.success, "max_collision": scfg.max_collision},
+            "wall_time_s": round(run.wall, 2),
+            "env_steps": int(run.steps),
+            "bc_env_steps": int(run.bc_steps),
+            "steps_per_second": round(run.steps / max(run.wall, 1e-9), 1),
+            "held_out": final,
+        }
+        info = {"stage": run.stage, "site": cfg.site or "casestudy", "held_out": final}
+        save_policy(folder / "policy", run.ts.nets, run.ts.stats, info)
+        save_policy(self.folder / "policy", run.ts.nets, run.ts.stats, info)
+        learning_curve(folder / "curve.png", run.stage, run.history, run.evals)
+        atomic_write(folder / "summary.json", json.dumps(summary, indent=2) + "\n")
+        run.results = dict(run.results) | {run.stage: summary}
+        self._save(run, finished=True)
+        self.report({"event": "stage_end", "stage": run.stage, "summary": summary})
+        return summary, theta
+
+    # LOGS AND CHECKPOINTS
+
+    def _log(
+        self,
+        writer: SummaryWriter,
+        stage: str,
+        metrics: dict,
+        steps: int,
+        last_eval: dict | None,
+        wall: float,
+        max_steps: int,
+    ) -> None:
+        seen = np.asarray(metrics["episodes"]) > 0
+        mean = {
+            k: float(np.mean(np.asarray(metrics[k])[seen])) if seen.any() else float("nan")
+            for k in ("return", "success", "collision", "length")
+        }
+        scalars = {f"{stage}/train/{k}": v for k, v in mean.items() if np.isfinite(v)}
+        for k, v in metrics.items():
+            if "loss" in k or k in ("entropy", "approx_kl"):
+                scalars[f"{stage}/loss/{k}"] = float(np.asarray(v)[-1])
+        if last_eval is not None:
+            for k, v in last_eval.items():
+                if k != "env_steps" and np.isfinite(v):
+                    scalars[f"{stage}/held_out/{k}"] = v
+        sps = steps / max(wall, 1e-9)
+        scalars[f"{stage}/steps_per_second"] = sps
+        writer.scalars(steps, scalars)
+        self.report(
+            {
+                "event": "progress",
+                "stage": stage,
+                "steps": steps,
+                "max_steps": max_steps,
+                "sps": sps,
+                "train": mean,
+                "held_out": last_eval,
+            }
+        )
+
+    def _save(self, run: _StageRun, finished: bool) -> None:
+        extra = {f"history/{k}": np.asarray(v, np.float64) for k, v in run.history.items()}
+        extra |= {f"evals/{k}": np.asarray(v, np.float64) for k, v in run.evals.items()}
+        meta = {
+            "fingerprint": self.config.fingerprint(),
+            "stages": self.stages,
+            "stage": run.stage,
+            "chunk": run.chunk,
+            "wall_s": run.wall,
+            "bc_steps": run.bc_steps,
+            "finished": finished,
+            "results": run.results,
+        }
+        checkpoint.save(self.folder / "checkpoint.npz", run.ts, meta, extra)
+
+    def _load(self) -> dict | None:
+        path = self.folder / "checkpoint.npz"
+        if not path.exists():
+            return None
+        meta, arrays = checkpoint.read(path)
+        if meta.get("fingerprint") != self.config.fingerprint():
+            raise LiftpathError(f"{path}: checkpoint was written by a different config")
+        stage = meta.get("stage")
+        if stage not in self.stages:
+            raise LiftpathError(f"{path}: checkpoint is of stage {stage!r}, not of this run")
+        index = self.stages.index(stage)
+        pcfg = self.config.stage_ppo(stage)
+        env, params = self._env(stage, self.config.task_seed + index, 8)
+        template = PPO(pcfg, env).init(jax.random.PRNGKey(0), params)
+        ts: TrainState = checkpoint.restore(path, template, arrays)
+        ts = jax.tree_util.tree_map(jnp.asarray, ts)
+        extra = checkpoint.extras(arrays)
+        return {"meta": meta, "ts": ts, "extra": extra, "carry": (ts.nets, ts.stats)}
+
+
+@dataclass
+class _StageRun:
+    """Where one stage stands (what a checkpoint holds besides the train state)."""
+
+    stage: str
+    results: dict
+    ts: TrainState | None = None
+    chunk: int = 0
+    wall: float = 0.0
+    bc_steps: int = 0
+    steps: int = 0
+    passed: bool = False
+    history: dict = field(default_factory=lambda: {k: [] for k in HISTORY_KEYS})
+    evals: dict = field(default_factory=lambda: {k: [] for k in EVAL_KEYS})
+
+
+def _num(x: float | None) -> float:
+    return float("nan") if x is None else float(x)
