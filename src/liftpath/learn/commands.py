@@ -91,6 +91,7 @@ def train_command(
         if config is not None:
             raise LiftpathError("--resume continues a run with its own config; drop --config")
         run = Curriculum.resume(resume, bar)
+        run.check_resume()
     else:
         start = None
         if init is not None:

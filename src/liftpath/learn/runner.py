@@ -12,6 +12,7 @@ same chunks on the same states as one left alone and ends with the same result.
 
 from __future__ import annotations
 
+import functools
 import json
 import time
 from collections.abc import Callable
@@ -22,7 +23,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from liftpath.env.core import make
+from liftpath.env.core import DualCraneEnv, make
 from liftpath.errors import LiftpathError
 from liftpath.files import atomic_write
 from liftpath.learn import checkpoint
@@ -30,7 +31,7 @@ from liftpath.learn.config import STAGE_ORDER, CurriculumConfig, StageConfig, co
 from liftpath.learn.evaluate import episode_runner, network_policy, summarise
 from liftpath.learn.plots import learning_curve
 from liftpath.learn.policy import save_policy
-from liftpath.learn.ppo import PPO, TrainState
+from liftpath.learn.ppo import PPO, PPOConfig, TrainState
 from liftpath.learn.tensorboard import SummaryWriter
 
 HISTORY_KEYS = ("env_steps", "episodes", "return", "length", "success", "collision")
@@ -63,28 +64,19 @@ class Curriculum:
         self.stages = stages
         self.init = init
         self.report = report or (lambda _: None)
-        self._site = None
-        self._compiled: dict = {}
+        self._preloaded: dict | None = None
+
+    def check_resume(self) -> None:
+        """Read and check the folder's checkpoint now (a LiftpathError if it is unusable)."""
+        self._preloaded = self._load()
 
     # SETUP
 
     def _env(self, stage: str, seed: int, n: int) -> tuple:
-        return make(
-            site=self.config.site,
-            stage=stage,
-            n_tasks=n,
-            seed=seed,
-            max_steps=self.config.max_steps,
-        )
+        return _make_env(self.config.site, stage, n, seed, self.config.max_steps)
 
     def _fns(self, ppo: PPO, n_eval: int) -> tuple:
-        key = (ppo.cfg, n_eval)
-        if key not in self._compiled:
-            chunk = jax.jit(lambda ts, p: ppo.updates(ts, p, self.config.updates_per_chunk))
-            bc = jax.jit(lambda ts, p: ppo.bc_updates(ts, p, ppo.cfg.bc_updates))
-            evaluate = episode_runner(ppo.env, network_policy, n_eval)
-            self._compiled[key] = (chunk, bc, evaluate)
-        return self._compiled[key]
+        return _compiled(ppo.cfg, ppo.env, n_eval, self.config.updates_per_chunk)
 
     @classmethod
     def resume(cls, folder: str | Path, report: Reporter | None = None) -> Curriculum:
@@ -110,7 +102,7 @@ class Curriculum:
         """Train every stage; returns {stage: summary}."""
         cfg = self.config
         self.folder.mkdir(parents=True, exist_ok=True)
-        state = self._load() if resume else None
+        state = (self._preloaded or self._load()) if resume else None
         if state is None:
             config_text = json.dumps({"config": cfg.to_dict(), "stages": self.stages}, indent=2)
             atomic_write(self.folder / "config.json", config_text + "\n")
@@ -305,6 +297,22 @@ class Curriculum:
         ts = jax.tree_util.tree_map(jnp.asarray, ts)
         extra = checkpoint.extras(arrays)
         return {"meta": meta, "ts": ts, "extra": extra, "carry": (ts.nets, ts.stats)}
+
+
+@functools.lru_cache(maxsize=16)
+def _make_env(site: str | None, stage: str, n: int, seed: int, max_steps: int) -> tuple:
+    """Environments are immutable: runs in one process share them."""
+    return make(site=site, stage=stage, n_tasks=n, seed=seed, max_steps=max_steps)
+
+
+@functools.lru_cache(maxsize=16)
+def _compiled(config: PPOConfig, env: DualCraneEnv, n_eval: int, per_chunk: int) -> tuple:
+    """The jitted chunk, warm start and evaluation of one PPO config (environment values are
+    arguments, so stages with the same shapes share one compilation)."""
+    ppo = PPO(config, env)
+    chunk = jax.jit(lambda ts, p: ppo.updates(ts, p, per_chunk))
+    bc = jax.jit(lambda ts, p: ppo.bc_updates(ts, p, config.bc_updates))
+    return chunk, bc, episode_runner(env, network_policy, n_eval)
 
 
 @dataclass

@@ -1,0 +1,277 @@
+"""PPO, the curriculum runner, checkpoints and evaluation."""
+
+import dataclasses
+import json
+import sys
+
+import chex
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import liftpath.env as lenv
+from liftpath.cli import main
+from liftpath.env.core import make_params
+from liftpath.env.scripted import scripted_action
+from liftpath.env.tasks import random_lift_tasks
+from liftpath.errors import LiftpathError
+from liftpath.learn import checkpoint
+from liftpath.learn import networks as nn
+from liftpath.learn.config import config_from_dict, load_config
+from liftpath.learn.evaluate import evaluate, scripted_policy
+from liftpath.learn.ppo import PPO, PPOConfig
+from liftpath.learn.runner import Curriculum
+from liftpath.learn.tensorboard import SummaryWriter, read_scalars
+from liftpath.plan.timing import axis_time, lower_bound_time
+
+TINY = PPOConfig(num_envs=16, num_steps=16, num_minibatches=2, update_epochs=1, hidden=(16, 16))
+TINY_RUN = {
+    "n_tasks": 8,
+    "eval_episodes": 8,
+    "max_steps": 80,
+    "updates_per_chunk": 2,
+    "eval_every": 1,
+    "checkpoint_every": 1,
+    "ppo": {
+        "num_envs": 8,
+        "num_steps": 8,
+        "num_minibatches": 2,
+        "update_epochs": 1,
+        "hidden": [8, 8],
+    },
+    "stages": {"c1": {"success": 1.01, "max_env_steps": 320}},
+}
+
+
+@pytest.fixture(scope="module")
+def c1():
+    return lenv.make(stage="c1", n_tasks=16, seed=3, max_steps=80)
+
+
+def run_cli(monkeypatch, capsys, *args):
+    monkeypatch.setattr(sys, "argv", ["liftpath", *args])
+    try:
+        main()
+        code = 0
+    except SystemExit as e:
+        code = e.code or 0
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_the_update_step_is_traced_once(c1):
+    env, params = c1
+    ppo = PPO(TINY, env)
+
+    @jax.jit
+    @chex.assert_max_traces(n=1)
+    def update(ts, p):
+        return ppo.update(ts, p)
+
+    ts = ppo.init(jax.random.PRNGKey(0), params)
+    for _ in range(3):
+        ts, metrics = update(ts, params)
+    assert int(ts.update) == 3
+    assert all(np.isfinite(np.asarray(v)).all() for v in metrics.values())
+
+
+def test_the_residual_prior_acts_as_the_scripted_operator(c1):
+    env, params = c1
+    prior = nn.prior_constants(params.cranes)
+    keys = jax.random.split(jax.random.PRNGKey(1), 64)
+    obs, state = jax.vmap(env.reset, in_axes=(0, None))(keys, params)
+
+    def walk(carry, key):
+        obs, state = carry
+        action = jax.random.uniform(key, (64, 2, 3), minval=-1, maxval=1)
+        obs, state, *_ = jax.vmap(env.step, in_axes=(0, 0, 0, None))(
+            jax.random.split(key, 64), state, action, params
+        )
+        return (obs, state), (obs, state)
+
+    _, (obs, states) = jax.lax.scan(walk, (obs, state), jax.random.split(keys[0], 20))
+    flat = jax.tree_util.tree_map(lambda x: x.reshape(-1, *x.shape[2:]), states)
+    expected = jax.vmap(lambda s: scripted_action(params, s))(flat)
+    active = np.asarray(
+        jax.vmap(lambda r: lenv.types.unpack_task(r, 2).active)(flat.task_row)
+    ) & ~np.asarray(flat.done)
+    got = jax.vmap(jax.vmap(nn.scripted_prior, in_axes=(0, 0)), in_axes=(None, 0))(
+        prior, obs.reshape(-1, 2, obs.shape[-1])
+    )
+    np.testing.assert_allclose(np.asarray(got)[active], np.asarray(expected)[active], atol=2e-3)
+
+
+def test_a_short_training_on_a_reaching_task_improves_the_return(site):
+    tasks = random_lift_tasks(site, "c1", 8, seed=5)
+    offset = jnp.array([0.12, 2.0, -3.0])
+    start = jnp.where(tasks.active[..., None], tasks.pick_q + offset, tasks.start_q)
+    params = make_params(site, tasks.replace(start_q=start), max_steps=40)
+    env = lenv.DualCraneEnv(n_cranes=2)
+    config = dataclasses.replace(
+        TINY, num_envs=32, num_steps=40, hidden=(32, 32), residual=False, lr=3e-3, init_log_std=-0.5
+    )
+    ppo = PPO(config, env)
+    updates = jax.jit(lambda ts: ppo.updates(ts, params, 40))
+    ts = ppo.init(jax.random.PRNGKey(0), params)
+    ts, first = updates(ts)
+    ts, later = updates(ts)
+    before = np.mean(np.asarray(first["return"])[:5])
+    after = np.mean(np.asarray(later["return"])[-5:])
+    assert after > before + 200, (before, after)
+
+
+def test_a_checkpoint_round_trips_bit_exactly(c1, tmp_path):
+    env, params = c1
+    ppo = PPO(TINY, env)
+    ts, _ = jax.jit(ppo.update)(ppo.init(jax.random.PRNGKey(2), params), params)
+    path = checkpoint.save(tmp_path / "c.npz", ts, {"note": "x"}, {"h": np.arange(3.0)})
+    meta, arrays = checkpoint.read(path)
+    back = checkpoint.restore(path, ppo.init(jax.random.PRNGKey(9), params), arrays)
+    assert meta["note"] == "x" and np.array_equal(checkpoint.extras(arrays)["h"], np.arange(3.0))
+    for a, b in zip(jax.tree_util.tree_leaves(ts), jax.tree_util.tree_leaves(back), strict=True):
+        a, b = np.asarray(a), np.asarray(b)
+        assert a.dtype == b.dtype and a.shape == b.shape
+        assert a.tobytes() == b.tobytes()
+
+
+def test_a_mismatched_checkpoint_is_refused_in_one_line(c1, tmp_path):
+    env, params = c1
+    ts = PPO(TINY, env).init(jax.random.PRNGKey(0), params)
+    path = checkpoint.save(tmp_path / "c.npz", ts, {})
+    other = PPO(dataclasses.replace(TINY, hidden=(8, 8)), env).init(jax.random.PRNGKey(0), params)
+    with pytest.raises(LiftpathError, match="does not match this run"):
+        checkpoint.restore(path, other, checkpoint.read(path)[1])
+
+
+def _final_arrays(folder):
+    _, arrays = checkpoint.read(folder / "policy" / "policy.npz")
+    return arrays
+
+
+@pytest.mark.slow
+def test_a_resumed_run_ends_as_one_left_alone(tmp_path):
+    config = config_from_dict(TINY_RUN)
+    alone = tmp_path / "alone"
+    Curriculum(config, alone, ["c1"]).run()
+
+    class KilledError(Exception):
+        pass
+
+    seen = []
+
+    def kill_after_two(event):
+        seen.append(event)
+        if len(seen) == 3:
+            raise KilledError
+
+    killed = tmp_path / "killed"
+    with pytest.raises(KilledError):
+        Curriculum(config, killed, ["c1"], report=kill_after_two).run()
+    assert not (killed / "c1" / "summary.json").exists()
+    Curriculum.resume(killed).run(resume=True)
+    a, b = _final_arrays(alone), _final_arrays(killed)
+    assert a.keys() == b.keys()
+    for k in a:
+        if k != "__meta__":
+            assert a[k].tobytes() == b[k].tobytes(), k
+    sa = json.loads((alone / "c1" / "summary.json").read_text())
+    sb = json.loads((killed / "c1" / "summary.json").read_text())
+    assert (
+        sa["held_out"] == sb["held_out"] and sa["env_steps"] == sb["env_steps"] == 384
+    )  # 3 chunks of 2 x 64
+    assert (alone / "c1" / "curve.png").read_bytes()[:4] == b"\x89PNG"
+    events = list((alone / "tb").glob("events.out.tfevents.*"))
+    tags = {tag for _, tag, _ in read_scalars(events[0])}
+    assert "c1/held_out/success" in tags and "c1/steps_per_second" in tags
+
+
+def test_a_corrupt_checkpoint_exits_2_with_one_line(monkeypatch, capsys, tmp_path):
+    folder = tmp_path / "run"
+    folder.mkdir()
+    (folder / "config.json").write_text(json.dumps({"config": TINY_RUN, "stages": ["c1"]}))
+    (folder / "checkpoint.npz").write_bytes(b"PK\x03\x04 this is not a zip file")
+    code, _, err = run_cli(monkeypatch, capsys, "train", "--resume", str(folder))
+    assert code == 2
+    assert err.count("\n") == 1 and "checkpoint.npz" in err and "not a readable" in err
+
+
+def test_a_config_with_an_unknown_field_is_refused(tmp_path):
+    path = tmp_path / "c.yaml"
+    path.write_text("ppo:\n  num_env: 3\n")
+    with pytest.raises(LiftpathError, match="unknown field 'num_env'"):
+        load_config(path)
+
+
+def test_the_bundled_configs_load():
+    from pathlib import Path
+
+    for path in sorted(Path(__file__).parent.parent.glob("configs/*.yaml")):
+        load_config(path)
+
+
+def test_evaluation_of_the_scripted_operator_matches_a_hand_computation(site):
+    env, params = lenv.make(stage="c1", tasks="casestudy")
+    result = evaluate(env, params, scripted_policy, params, 2)
+    step = jax.jit(env.step_no_reset)
+    times, ratios, least = [], [], np.inf
+    for task in range(2):
+        state = lenv.core._initial_state(params, task)
+        k = int(np.flatnonzero(np.asarray(params.tasks.active[task]))[0])
+        for _ in range(params.max_steps):
+            _, state, _, term, trunc, info = step(state, scripted_action(params, state), params)
+            least = min(least, float(info["external_clearance"][k]))
+            if bool(term | trunc):
+                break
+        assert bool(info["success"])
+        t = float(state.t) * params.dt
+        crane = site.cranes[k]
+        q = [np.asarray(x[task, k]) for x in (params.tasks.start_q, params.tasks.pick_q)]
+        bound = lower_bound_time(crane, q[0], q[1], np.asarray(params.tasks.place_q[task, k]))
+        times.append(t)
+        ratios.append(t / bound)
+    assert result["success_rate"] == 1.0 and result["collision_rate"] == 0.0
+    assert result["mean_lift_time_s"] == pytest.approx(np.mean(times))
+    assert result["lift_time_ratio"] == pytest.approx(np.mean(ratios), rel=1e-5)
+    assert result["min_external_clearance_m"] == pytest.approx(least)
+    assert result["min_internal_clearance_m"] is None  # C1: the other crane is not on site
+
+
+def test_the_time_optimal_bound_uses_trapezoidal_and_triangular_profiles():
+    assert axis_time(10.0, 1.0, 0.5) == pytest.approx(10.0 + 2.0)  # reaches top speed
+    assert axis_time(1.0, 1.0, 0.5) == pytest.approx(2.0 * np.sqrt(2.0))  # never does
+    assert axis_time(-4.0, 2.0, 1.0) == pytest.approx(4.0)  # at the boundary both agree
+    limits = ((0.1, 1.0, 1.0), (0.05, 0.5, 0.5))
+    slew = lower_bound_time(limits, (0, 10, 5), (np.pi / 2, 10, 5), (np.pi / 2, 10, 5))
+    assert slew == pytest.approx(np.pi / 2 / 0.1 + 0.1 / 0.05)
+    wrap = lower_bound_time(limits, (3.0, 10, 5), (-3.0, 10, 5), (-3.0, 10, 5))
+    assert wrap == pytest.approx((2 * np.pi - 6.0) / 0.1 + 0.1 / 0.05)  # the short way round
+
+
+def test_the_tensorboard_writer_writes_readable_scalars(tmp_path):
+    writer = SummaryWriter(tmp_path)
+    writer.scalars(5, {"a/b": 1.5, "c": -2.0})
+    writer.close()
+    assert read_scalars(writer.path) == [(5, "a/b", 1.5), (5, "c", -2.0)]
+
+
+def test_evaluate_json_reports_every_metric_of_the_bundled_policies(monkeypatch, capsys):
+    from liftpath.learn.policy import bundled_folder
+
+    if not (bundled_folder() / "policy.npz").exists():
+        pytest.skip("no bundled policies in this checkout")
+    code, out, _ = run_cli(
+        monkeypatch, capsys, "evaluate", "--policy", "bundled", "--stage", "c1",
+        "--episodes", "8", "--seed", "4", "--json",
+    )  # fmt: skip
+    assert code == 0
+    result = json.loads(out)
+    for key in (
+        "success_rate",
+        "collision_rate",
+        "min_external_clearance_m",
+        "min_internal_clearance_m",
+        "mean_lift_time_s",
+        "lift_time_ratio",
+    ):
+        assert key in result
