@@ -38,6 +38,14 @@ class StageConfig:
     """PPOConfig fields overridden in this stage (e.g. ``lr``, ``ent_coef``, ``bc_updates``)"""
 
 
+DEFAULT_STAGES = {
+    "c1": StageConfig(success=0.99, max_collision=0.0, max_env_steps=4_000_000),
+    "c2": StageConfig(success=0.98, max_collision=0.02, max_env_steps=6_000_000),
+    "c3": StageConfig(success=0.95, max_collision=0.05, max_env_steps=6_000_000),
+}
+"""the issue's targets: C1 99 % without collisions, C2 98 %, C3 95 %"""
+
+
 @dataclass(frozen=True)
 class CurriculumConfig:
     """A whole curriculum run: C1 -> C2 -> C3, each stage starting from the previous weights."""
@@ -58,13 +66,13 @@ class CurriculumConfig:
     """environment time limit [control steps of 0.5 s]"""
     updates_per_chunk: int = 10
     """PPO updates per jitted call; checks, logs and checkpoints happen between calls"""
-    eval_every: int = 2
+    eval_every: int = 1
     """chunks between success checks on the held-out lifts"""
     checkpoint_every: int = 4
     """chunks between checkpoints (one is also written at the end of every stage)"""
     ppo: PPOConfig = field(default_factory=PPOConfig)
     """the PPO settings common to every stage"""
-    stages: dict = field(default_factory=lambda: {s: StageConfig() for s in STAGE_ORDER})
+    stages: dict = field(default_factory=lambda: dict(DEFAULT_STAGES))
     """stage name -> StageConfig"""
 
     def stage_ppo(self, stage: str) -> PPOConfig:
@@ -107,8 +115,8 @@ def config_from_dict(data: dict, where: str = "config") -> CurriculumConfig:
     data = dict(data)
     try:
         ppo = PPOConfig(**_ppo(data.pop("ppo", {}) or {}, f"{where}: ppo"))
-        stages = {}
-        for name, stage in (data.pop("stages", None) or {s: {} for s in STAGE_ORDER}).items():
+        stages = dict(DEFAULT_STAGES)
+        for name, stage in (data.pop("stages", None) or {}).items():
             if name not in STAGE_ORDER:
                 raise LiftpathError(f"{where}: stages: unknown stage {name!r} (c1, c2 or c3)")
             stage = dict(stage or {})

@@ -1,0 +1,35 @@
+# The default curriculum (the same as `liftpath train` without --config): random lifts of the
+# case-study modules, C1 -> C2 -> C3, each stage ending on its held-out success criterion or its
+# step budget. Every field is documented in docs/training.md.
+seed: 0
+site: null            # the embedded case study
+n_tasks: 256          # random training lifts per stage
+task_seed: 0
+eval_episodes: 256    # held-out lifts of each success check
+eval_seed: 1000003
+max_steps: 500        # 250 s of crane time
+updates_per_chunk: 10
+eval_every: 1
+checkpoint_every: 4
+ppo:
+  num_envs: 256
+  num_steps: 64
+  update_epochs: 4
+  num_minibatches: 4
+  gamma: 0.995
+  gae_lambda: 0.95
+  clip_eps: 0.2
+  vf_coef: 0.5
+  ent_coef: 0.0
+  lr: 0.0003
+  max_grad_norm: 0.5
+  hidden: [64, 64]
+  init_log_std: -1.6
+  normalize_obs: true
+  normalize_reward: true
+  residual: true
+  share_params: false
+stages:
+  c1: {success: 0.99, max_collision: 0.0, max_env_steps: 4000000}
+  c2: {success: 0.98, max_collision: 0.02, max_env_steps: 6000000}
+  c3: {success: 0.95, max_collision: 0.05, max_env_steps: 6000000}
