@@ -31,5 +31,5 @@ ppo:
   share_params: false
 stages:
   c1: {success: 0.99, max_collision: 0.0, max_env_steps: 4000000}
-  c2: {success: 0.98, max_collision: 0.02, max_env_steps: 6000000}
+  c2: {success: 0.98, max_collision: 0.02, max_env_steps: 8000000}
   c3: {success: 0.95, max_collision: 0.05, max_env_steps: 6000000}

@@ -40,7 +40,7 @@ class StageConfig:
 
 DEFAULT_STAGES = {
     "c1": StageConfig(success=0.99, max_collision=0.0, max_env_steps=4_000_000),
-    "c2": StageConfig(success=0.98, max_collision=0.02, max_env_steps=6_000_000),
+    "c2": StageConfig(success=0.98, max_collision=0.02, max_env_steps=8_000_000),
     "c3": StageConfig(success=0.95, max_collision=0.05, max_env_steps=6_000_000),
 }
 """the issue's targets: C1 99 % without collisions, C2 98 %, C3 95 %"""

@@ -10,13 +10,14 @@ Parameters are ``{"actor": [(w, b), ...], "critic": [(w, b), ...], "log_std": (3
 axis of size ``n_nets`` on every leaf: 2 for independent cranes (TowerCrane1, TowerCrane2), 1 when
 the cranes share parameters.
 
-**Residual on the scripted operator** (``prior``, the default in the curriculum): the actor's
-output is added to the action of the scripted three-phase operator (``liftpath.env.scripted``)
-computed from the observation alone (errors to the target, hook depth, the set-down flag) and the
-crane's limits, which the parameters carry under ``"prior"`` (one row per crane, never trained).
-The actor's last layer starts near zero, so an untrained policy lifts like the operator and PPO
-learns the corrections: around obstacles and around the other crane (residual policy learning,
-Silver et al. 2018). Without ``"prior"`` the actor's output is the mean itself.
+**Residual on the scripted operator** (``prior``, the default in the curriculum): the mean is
+the action of the scripted three-phase operator (``liftpath.env.scripted``, plus a detour rule
+for the other crane, see ``detour``) computed from the observation alone and the crane's limits,
+which the parameters carry under ``"prior"`` (one row per crane, never trained), plus the actor's
+output times a gate that fades it (and the exploration noise) out within ``GATE_M`` of the target,
+so the final approach stays the operator's exact docking. The actor's last layer starts near zero,
+so an untrained policy lifts like the operator and PPO learns the corrections (residual policy
+learning, Silver et al. 2018). Without ``"prior"`` the actor's output is the mean itself.
 """
 
 from __future__ import annotations
@@ -34,28 +35,94 @@ PRIOR_FIELDS = ("h_min", "r_max", "h_max", "v_max", "a_max")
 """the crane limits the scripted prior needs (trolley/hook ranges [m], speeds, accelerations)"""
 
 
+GATE_M = 3.0
+"""horizontal distance to the target [m] under which the learned correction and the exploration
+noise fade out, so that the final approach is the operator's (exact docking on the pick and
+set-down points)"""
+NOISE_FLOOR = 0.05
+"""fraction of the exploration noise kept over the target"""
+DETOUR_MARGIN_M = 4.0
+"""margin [m] of the detour rule around the other crane's hook and jib"""
+
+
 def prior_constants(cranes: object) -> dict:
-    """``{"h_min": (n,), "r_max": (n,), "h_max": (n,), "v_max": (n, 3), "a_max": (n, 3)}``."""
+    """The crane limits the prior needs, each with the cranes as the leading axis (n, ...)."""
+    n = cranes.base.shape[0]
+    other = jnp.arange(n)[::-1]
+    f32 = jnp.float32
     return {
-        "h_min": jnp.asarray(cranes.q_min[:, 2], jnp.float32),
-        "r_max": jnp.asarray(cranes.q_max[:, 1], jnp.float32),
-        "h_max": jnp.asarray(cranes.q_max[:, 2], jnp.float32),
-        "v_max": jnp.asarray(cranes.v_max, jnp.float32),
-        "a_max": jnp.asarray(cranes.a_max, jnp.float32),
+        "h_min": jnp.asarray(cranes.q_min[:, 2], f32),
+        "r_max": jnp.asarray(cranes.q_max[:, 1], f32),
+        "h_max": jnp.asarray(cranes.q_max[:, 2], f32),
+        "v_max": jnp.asarray(cranes.v_max, f32),
+        "a_max": jnp.asarray(cranes.a_max, f32),
+        "jib_length": jnp.asarray(cranes.jib_length, f32),
+        "other_r_max": jnp.asarray(cranes.q_max[other, 1], f32),
+        "other_jib": jnp.asarray(cranes.jib_length[other], f32),
+        "upper": jnp.asarray(cranes.jib_z > cranes.jib_z[other], f32),
     }
+
+
+def detour(c: dict, obs: chex.Array) -> chex.Array:
+    """The slew error (rad) the operator should follow: the long way round when the short way
+    sweeps through the other crane and the long way does not.
+
+    The lower crane's jib must not sweep the other crane's hoist rope and hook; the upper crane's
+    load must not sweep the other crane's jib. Both are read from the observation: the other
+    crane's mast offset (entries 26, 27), slew (17, 18) and trolley (19).
+    """
+    from liftpath.crane.kinematics import wrap_angle
+
+    phi = jnp.arctan2(obs[..., 0], obs[..., 1])
+    e = obs[..., 7] * jnp.pi
+    a, b = obs[..., 26] * 100.0, obs[..., 27] * 100.0  # SITE_SCALE
+    cos, sin = jnp.cos(phi), jnp.sin(phi)
+    ox, oy = a * cos - b * sin, a * sin + b * cos
+    other_phi = jnp.arctan2(obs[..., 17], obs[..., 18])
+    hook_r = obs[..., 19] * c["other_r_max"]
+    along = jnp.array([0.2, 0.4, 0.6, 0.8, 1.0]) * c["other_jib"][..., None]
+    along = jnp.broadcast_to(along, (*hook_r.shape, 5))
+    radius = jnp.concatenate([hook_r[..., None], along], -1)  # (..., 6): hook, then jib points
+    px = ox[..., None] + radius * jnp.cos(other_phi)[..., None]
+    py = oy[..., None] + radius * jnp.sin(other_phi)[..., None]
+    dist = jnp.hypot(px, py)
+    is_hook = jnp.arange(6) == 0
+    r = obs[..., 2] * c["r_max"]
+    near_load = jnp.abs(dist - r[..., None])
+    loaded = obs[..., 10:11] > 0.5
+    upper = c["upper"][..., None] > 0.5
+    lower_rule = is_hook & (dist <= c["jib_length"][..., None] + DETOUR_MARGIN_M)
+    upper_rule = (~is_hook & loaded & (near_load < 8.0)) | (is_hook & (near_load < 6.0))
+    relevant = jnp.where(upper, upper_rule, lower_rule) & (obs[..., 16:17] > 0.5)
+    delta = wrap_angle(jnp.arctan2(py, px) - phi[..., None])
+    margin = jnp.arctan2(DETOUR_MARGIN_M, jnp.maximum(dist, 1.0))
+    ahead = jnp.sign(delta) == jnp.sign(e)[..., None]
+    short = jnp.any(relevant & ahead & (jnp.abs(delta) < jnp.abs(e)[..., None] + margin), -1)
+    long = jnp.any(relevant & (~ahead | (jnp.abs(delta) < margin)), -1)
+    return jnp.where(short & ~long, e - jnp.sign(e) * 2.0 * jnp.pi, e)
+
+
+def gate(c: dict, obs: chex.Array) -> chex.Array:
+    """(...,) 0 over the target, rising to 1 at ``GATE_M`` of horizontal distance from it."""
+    r = obs[..., 2] * c["r_max"]
+    horizontal = jnp.hypot(r * obs[..., 7] * jnp.pi, obs[..., 8] * c["r_max"])
+    return jnp.clip(horizontal / GATE_M, 0.0, 1.0)
 
 
 def scripted_prior(c: dict, obs: chex.Array) -> chex.Array:
     """The scripted operator's action (..., 3) for one crane, from its observation (..., OBS_SIZE).
 
-    Same rule as ``liftpath.env.scripted.scripted_action``: raise the hook to travel height, slew
-    and trolley over the target, lower onto it, each axis on a braking profile.
+    Same rule as ``liftpath.env.scripted.scripted_action`` (raise the hook to travel height, slew
+    and trolley over the target, lower onto it, each axis on a braking profile), with one addition
+    for two cranes: the slew goes the long way round when the short way would sweep through the
+    other crane (``detour``).
     """
     from liftpath.env.scripted import PLAN_TOLERANCE
 
     c = jax.tree_util.tree_map(jax.lax.stop_gradient, c)
     scale = jnp.stack([jnp.full_like(c["r_max"], jnp.pi), c["r_max"], c["h_max"]], -1)
     error = obs[..., 7:10] * scale
+    error = error.at[..., 0].set(detour(c, obs))
     depth = obs[..., 3] * c["h_max"]
     over = (jnp.abs(error[..., 0]) < PLAN_TOLERANCE[0]) & (
         jnp.abs(error[..., 1]) < PLAN_TOLERANCE[1]
@@ -126,15 +193,18 @@ def apply_one(
     """One crane's (mean (..., 3), log_std (3,), value (...,)) for observations (..., OBS_SIZE)."""
     x = normalise(stats, obs)
     mean = _mlp(net["actor"], x)
+    log_std = jnp.broadcast_to(net["log_std"], mean.shape)
     if prior is not None:
-        mean = mean + scripted_prior(prior, obs)
-    return mean, net["log_std"], _mlp(net["critic"], x)[..., 0]
+        g = gate(prior, obs)[..., None]
+        mean = g * mean + scripted_prior(prior, obs)
+        log_std = log_std + jnp.log(jnp.maximum(g, NOISE_FLOOR))
+    return mean, log_std, _mlp(net["critic"], x)[..., 0]
 
 
 def apply(nets: dict, stats: dict, obs: chex.Array) -> tuple[chex.Array, chex.Array, chex.Array]:
     """Every crane's outputs for observations (..., n_cranes, OBS_SIZE).
 
-    Returns mean (..., n, 3), log_std (n, 3), value (..., n). With one shared network
+    Returns mean (..., n, 3), log_std (..., n, 3), value (..., n). With one shared network
     (``n_nets == 1``) both cranes use it.
     """
     n = obs.shape[-2]
@@ -146,7 +216,7 @@ def apply(nets: dict, stats: dict, obs: chex.Array) -> tuple[chex.Array, chex.Ar
         stats = jax.tree_util.tree_map(lambda x: jnp.repeat(x, n, 0), stats)
     crane_obs = jnp.moveaxis(obs, -2, 0)
     mean, log_std, value = jax.vmap(apply_one)(nets, stats, crane_obs, prior)
-    return jnp.moveaxis(mean, 0, -2), log_std, jnp.moveaxis(value, 0, -1)
+    return jnp.moveaxis(mean, 0, -2), jnp.moveaxis(log_std, 0, -2), jnp.moveaxis(value, 0, -1)
 
 
 def log_prob(mean: chex.Array, log_std: chex.Array, action: chex.Array) -> chex.Array:
@@ -156,7 +226,7 @@ def log_prob(mean: chex.Array, log_std: chex.Array, action: chex.Array) -> chex.
 
 
 def entropy(log_std: chex.Array) -> chex.Array:
-    """Gaussian entropy summed over the three drives, per crane."""
+    """Gaussian entropy summed over the three drives (log_std (..., 3))."""
     return jnp.sum(log_std + 0.5 * jnp.log(2 * jnp.pi * jnp.e), -1)
 
 

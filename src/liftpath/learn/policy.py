@@ -61,13 +61,10 @@ def load_policy(folder: str | Path) -> tuple[dict, dict, dict]:
     n_nets = len(meta["networks"])
     prior = None
     if meta["residual"]:
-        n = arrays["tree['nets']['prior']['h_min']"].shape[0]
         prior = {
-            "h_min": jnp.zeros(n),
-            "r_max": jnp.zeros(n),
-            "h_max": jnp.zeros(n),
-            "v_max": jnp.zeros((n, 3)),
-            "a_max": jnp.zeros((n, 3)),
+            k[len("tree['nets']['prior']['") : -2]: jnp.zeros(v.shape, v.dtype)
+            for k, v in arrays.items()
+            if k.startswith("tree['nets']['prior']")
         }
     template = {
         "nets": nn.init_networks(

@@ -286,7 +286,7 @@ class PPO:
         ratio = jnp.exp(logp - mb["logp"])
         pg = -jnp.minimum(ratio * adv, jnp.clip(ratio, 1 - cfg.clip_eps, 1 + cfg.clip_eps) * adv)
         v_loss = 0.5 * (value - mb["ret"]) ** 2
-        ent = nn.entropy(log_std)
+        ent = masked_mean(nn.entropy(log_std))
         per_crane = masked_mean(pg) + cfg.vf_coef * masked_mean(v_loss) - cfg.ent_coef * ent
         used = jnp.sum(w, 0) > 0
         total = jnp.sum(jnp.where(used, per_crane, 0.0))
