@@ -1,9 +1,10 @@
 """Checkpoints: one ``.npz`` file with every array of a run and a JSON header, written atomically.
 
-The header (``__meta__``, UTF-8 JSON) names the format, the config's fingerprint, where the run
-stands (stage, chunk) and every array's name, shape and dtype. Arrays are stored bit for bit, so
-a loaded state equals the saved one exactly. Loading checks the file against the state the run
-expects; a corrupt file, another format or a different config is a ``LiftpathError``.
+The header (``__meta__``, UTF-8 JSON) names the container format (``container``), the config's
+fingerprint, where the run stands (stage, chunk) and every array's name, shape and dtype. Arrays
+are stored bit for bit, so a loaded state equals the saved one exactly. Loading checks the file
+against the state the run expects; a corrupt file, another format or a different config is a
+``LiftpathError``.
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ def save(
     arrays = {f"tree{name}": value for name, value in _named_leaves(tree)}
     arrays |= {f"extra/{k}": np.asarray(v) for k, v in (extra or {}).items()}
     header = meta | {
-        "format": FORMAT,
+        "container": FORMAT,
         "leaves": [[k, list(v.shape), str(v.dtype)] for k, v in arrays.items()],
     }
     arrays[META] = np.frombuffer(json.dumps(header).encode(), np.uint8)
@@ -55,7 +56,7 @@ def read(path: str | Path) -> tuple[dict, dict[str, np.ndarray]]:
         raise LiftpathError(f"{path}: no checkpoint there") from e
     except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile, UnicodeDecodeError) as e:
         raise LiftpathError(f"{path}: not a readable liftpath checkpoint ({e})") from e
-    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+    if not isinstance(meta, dict) or meta.get("container") != FORMAT:
         raise LiftpathError(f"{path}: not a {FORMAT} file")
     return meta, arrays
 

@@ -36,8 +36,13 @@ def save_policy(folder: str | Path, nets: dict, stats: dict, info: dict) -> Path
         "hidden": hidden,
         "activation": "tanh",
         "residual": "prior" in nets,
-        "action": "clip(mean, -1, 1): slew, trolley, hoist; mean = actor(normalised obs)"
-        + (" + scripted operator(obs)" if "prior" in nets else ""),
+        "action": "clip(mean, -1, 1): slew, trolley, hoist; mean = "
+        + (
+            "gate(obs) * actor(normalised obs) + scripted operator with detour(obs) "
+            "(liftpath.learn.networks)"
+            if "prior" in nets
+            else "actor(normalised obs)"
+        ),
         "normalisation": "clip((obs - mean) / sqrt(var + 1e-8), -5, 5) where var > 1e-6",
         **info,
     }
