@@ -60,6 +60,8 @@ def load_policy(folder: str | Path) -> tuple[dict, dict, dict]:
     """(nets, stats, sidecar) of a policy folder, or of ``bundled``."""
     folder = bundled_folder() if str(folder) == "bundled" else Path(folder)
     path = folder / "policy.npz"
+    if not path.is_file():
+        raise LiftpathError(f"{folder}: no policy there (policy.npz is missing)")
     meta, arrays = checkpoint.read(path)
     if meta.get("format") != FORMAT:
         raise LiftpathError(f"{path}: not a {FORMAT} file")
