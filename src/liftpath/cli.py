@@ -18,6 +18,7 @@ from rich.console import Console
 from rich.table import Table
 
 from liftpath.errors import LiftpathError
+from liftpath.learn import commands as learn_commands
 from liftpath.plan.commands import benchmark_command, plan_command
 from liftpath.report.commands import report as report_command
 from liftpath.site.ifc_cli import site_from_ifc_command
@@ -36,6 +37,8 @@ app.command("view")(view_command)
 app.command("report")(report_command)
 app.command("plan")(plan_command)
 app.command("benchmark")(benchmark_command)
+app.command("train")(learn_commands.train_command)
+app.command("evaluate")(learn_commands.evaluate_command)
 console = Console(width=max(Console().width, 120))
 
 SiteArg = Annotated[

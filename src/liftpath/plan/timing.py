@@ -47,14 +47,26 @@ def steps(q_from: np.ndarray, q_to: np.ndarray) -> np.ndarray:
     return d
 
 
-def move_time(crane: Crane, q_from: np.ndarray, q_to: np.ndarray) -> float:
-    """Least time [s] of one rest-to-rest move, axes in parallel, each at its limits."""
+axis_time = trapezoid_time
+
+
+def _limits(crane: Crane | tuple) -> tuple:
+    """(top speeds, accelerations) of a Crane, or a (v_max, a_max) pair as it is."""
+    return tuple(crane) if isinstance(crane, tuple) else (crane.max_speed, crane.max_accel)
+
+
+def move_time(crane: Crane | tuple, q_from: np.ndarray, q_to: np.ndarray) -> float:
+    """Least time [s] of one rest-to-rest move, axes in parallel, each at its limits.
+
+    ``crane``: a Crane, or a pair (v_max, a_max) of three numbers each.
+    """
     d = steps(q_from, q_to)
-    return max(trapezoid_time(d[i], crane.max_speed[i], crane.max_accel[i]) for i in range(3))
+    v_max, a_max = _limits(crane)
+    return max(trapezoid_time(d[i], v_max[i], a_max[i]) for i in range(3))
 
 
 def lower_bound_time(
-    crane: Crane, q_start: np.ndarray, q_pick: np.ndarray, q_place: np.ndarray
+    crane: Crane | tuple, q_start: np.ndarray, q_pick: np.ndarray, q_place: np.ndarray
 ) -> float:
     """The time-optimal lower bound of a lift [s]: the pick leg (start to pick) then the place leg
     (pick to place), each axis trapezoidal at its limits, the axes in parallel, no obstacles.

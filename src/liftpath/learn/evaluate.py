@@ -1,0 +1,155 @@
+"""Evaluation of crane policies on held-out lifts: success, collisions, clearances, lift time.
+
+Every episode runs one task of a pool (task i for episode i) to its end without exploration
+noise. Reported over all episodes:
+
+- ``success_rate``: every moving crane set its module down and no clearance rule was breached;
+- ``collision_rate``: an external (0.6 m) or internal (2 m) clearance rule was breached;
+- ``min_external_clearance_m`` / ``min_internal_clearance_m``: the least clearance any crane on
+  site had, over every step of every episode (exact up to the environment's cap, 5 m; the internal
+  one only where both cranes are on site; inside the narrow approach corridors over the pick and
+  set-down points the environment's exemption applies);
+- ``mean_lift_time_s``: mean time from the start to set-down, over the lifts completed in
+  successful episodes (one lift per moving crane);
+- ``lift_time_ratio``: mean over those lifts of lift time / ``lower_bound_time`` (each axis at its
+  limits, no obstacles; see ``liftpath.plan.timing``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import chex
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from liftpath.env.core import DualCraneEnv, _initial_state
+from liftpath.env.types import EnvParams, EnvState, unpack_task
+from liftpath.plan.timing import lower_bound_time
+
+Policy = Callable[[object, chex.Array, EnvState], chex.Array]
+"""(policy parameters, obs (B, n, OBS_SIZE), state (B, ...)) -> actions (B, n, 3)"""
+
+
+def episode_runner(env: DualCraneEnv, policy: Policy, n_episodes: int) -> Callable:
+    """A jitted ``run(policy_params, env_params) -> per-episode arrays`` (compiled once).
+
+    Episode i runs task i mod pool size, without noise, until every episode has ended.
+    """
+    n = env.n_cranes
+    step = jax.vmap(env.step_no_reset, in_axes=(0, 0, None))
+
+    def run(theta: object, params: EnvParams) -> dict:
+        tasks = jnp.arange(n_episodes) % params.task_table.shape[0]
+        state = jax.vmap(lambda i: _initial_state(params, i))(tasks)
+        obs = params.tasks.start_obs[tasks]
+        present = jax.vmap(lambda r: unpack_task(r, n).present)(state.task_row)
+        b = n_episodes
+        init = {
+            "over": jnp.zeros((b,), bool),
+            "success": jnp.zeros((b,), bool),
+            "collision": jnp.zeros((b,), bool),
+            "length": jnp.zeros((b,), jnp.int32),
+            "released_at": jnp.full((b, n), -1, jnp.int32),
+            "min_external": jnp.full((b,), jnp.inf),
+            "min_internal": jnp.full((b,), jnp.inf),
+        }
+
+        def body(carry: tuple) -> tuple:
+            state, obs, acc, i = carry
+            action = policy(theta, obs, state)
+            obs2, state2, _, term, trunc, info = step(state, action, params)
+            live = ~acc["over"]
+            ext = jnp.min(jnp.where(present, info["external_clearance"], jnp.inf), -1)
+            internal = jnp.min(info["internal_clearance"].reshape(b, -1), -1)
+            internal = jnp.where(jnp.all(present, -1), internal, jnp.inf)
+            ended = live & (term | trunc)
+            acc = {
+                "over": acc["over"] | term | trunc,
+                "success": acc["success"] | (ended & info["success"]),
+                "collision": acc["collision"] | (live & info["collision"]),
+                "length": jnp.where(ended, state2.t, acc["length"]),
+                "released_at": jnp.where(
+                    live[:, None] & info["released"], state2.t[:, None], acc["released_at"]
+                ),
+                "min_external": jnp.where(
+                    live, jnp.minimum(acc["min_external"], ext), acc["min_external"]
+                ),
+                "min_internal": jnp.where(
+                    live, jnp.minimum(acc["min_internal"], internal), acc["min_internal"]
+                ),
+            }
+
+            def keep(old: chex.Array, new: chex.Array) -> chex.Array:
+                shape = (-1,) + (1,) * (old.ndim - 1)
+                return jnp.where(live.reshape(shape), new, old)
+
+            return jax.tree_util.tree_map(keep, state, state2), keep(obs, obs2), acc, i + 1
+
+        def going(carry: tuple) -> chex.Array:
+            return ~jnp.all(carry[2]["over"]) & (carry[3] < params.max_steps)
+
+        _, _, acc, _ = jax.lax.while_loop(going, body, (state, obs, init, jnp.int32(0)))
+        return acc | {"task": tasks}
+
+    return jax.jit(run)
+
+
+def run_episodes(
+    env: DualCraneEnv, params: EnvParams, policy: Policy, theta: object, n_episodes: int
+) -> dict[str, np.ndarray]:
+    """Run ``n_episodes`` of ``policy`` with parameters ``theta``; per-episode arrays."""
+    out = episode_runner(env, policy, n_episodes)(theta, params)
+    return {k: np.asarray(v) for k, v in out.items()}
+
+
+def summarise(params: EnvParams, episodes: dict[str, np.ndarray]) -> dict[str, float]:
+    """The metrics of a set of episodes (see the module docstring)."""
+    t = params.tasks
+    active = np.asarray(t.active)[episodes["task"]]  # (E, n)
+    start, pick, place = (np.asarray(x)[episodes["task"]] for x in (t.start_q, t.pick_q, t.place_q))
+    v_max, a_max = np.asarray(params.cranes.v_max), np.asarray(params.cranes.a_max)
+    times, ratios = [], []
+    for e in np.flatnonzero(episodes["success"]):
+        for k in np.flatnonzero(active[e]):
+            lift = float(episodes["released_at"][e, k]) * float(params.dt)
+            bound = lower_bound_time((v_max[k], a_max[k]), start[e, k], pick[e, k], place[e, k])
+            times.append(lift)
+            ratios.append(lift / bound if bound > 0 else float("nan"))
+    n_ep = len(episodes["success"])
+
+    def least(x: np.ndarray) -> float | None:
+        m = float(np.min(x))
+        return None if not np.isfinite(m) else m
+
+    return {
+        "episodes": n_ep,
+        "success_rate": float(np.mean(episodes["success"])),
+        "collision_rate": float(np.mean(episodes["collision"])),
+        "min_external_clearance_m": least(episodes["min_external"]),
+        "min_internal_clearance_m": least(episodes["min_internal"]),
+        "mean_lift_time_s": float(np.mean(times)) if times else None,
+        "lift_time_ratio": float(np.mean(ratios)) if ratios else None,
+    }
+
+
+def evaluate(
+    env: DualCraneEnv, params: EnvParams, policy: Policy, theta: object, n_episodes: int
+) -> dict[str, float]:
+    """Run and summarise ``n_episodes`` held-out episodes."""
+    return summarise(params, run_episodes(env, params, policy, theta, n_episodes))
+
+
+def network_policy(theta: tuple[dict, dict], obs: chex.Array, state: EnvState) -> chex.Array:
+    """The deterministic policy of trained networks; ``theta`` = (nets, observation stats)."""
+    from liftpath.learn.networks import deterministic_action
+
+    return deterministic_action(theta[0], theta[1], obs)
+
+
+def scripted_policy(theta: EnvParams, obs: chex.Array, state: EnvState) -> chex.Array:
+    """The scripted three-phase operator (``liftpath.env.scripted``); ``theta`` = env params."""
+    from liftpath.env.scripted import scripted_action
+
+    return jax.vmap(lambda s: scripted_action(theta, s))(state)
