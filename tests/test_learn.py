@@ -12,7 +12,7 @@ import pytest
 
 import liftpath.env as lenv
 from liftpath.cli import main
-from liftpath.env.core import make_params
+from liftpath.env.core import make_env
 from liftpath.env.scripted import scripted_action
 from liftpath.env.tasks import random_lift_tasks
 from liftpath.errors import LiftpathError
@@ -106,8 +106,7 @@ def test_a_short_training_on_a_reaching_task_improves_the_return(site):
     tasks = random_lift_tasks(site, "c1", 8, seed=5)
     offset = jnp.array([0.12, 2.0, -3.0])
     start = jnp.where(tasks.active[..., None], tasks.pick_q + offset, tasks.start_q)
-    params = make_params(site, tasks.replace(start_q=start), max_steps=40)
-    env = lenv.DualCraneEnv(n_cranes=2)
+    env, params = make_env(site, tasks.replace(start_q=start), max_steps=40)
     config = dataclasses.replace(
         TINY, num_envs=32, num_steps=40, hidden=(32, 32), residual=False, lr=3e-3, init_log_std=-0.5
     )

@@ -106,13 +106,24 @@ def test_rl_rolls_out_a_policy_callable_through_the_environment(site):
 runner = CliRunner()
 
 
-def test_plan_without_a_trained_policy_is_a_one_line_error(tmp_path, capsys):
+def test_plan_with_a_folder_that_holds_no_policy_is_a_one_line_error(tmp_path, capsys):
     import sys
 
     from liftpath.cli import main
 
     argv = sys.argv
-    sys.argv = ["liftpath", "plan", "--method", "rl", "-o", str(tmp_path / "p.json")]
+    empty = tmp_path / "no-policy"
+    empty.mkdir()
+    sys.argv = [
+        "liftpath",
+        "plan",
+        "--method",
+        "rl",
+        "--policy",
+        str(empty),
+        "-o",
+        str(tmp_path / "p.json"),
+    ]
     try:
         with pytest.raises(SystemExit) as e:
             main()
@@ -156,7 +167,7 @@ def test_the_benchmark_writes_a_table_for_every_method(tmp_path):
     assert result.exit_code == 0, result.output
     data = json.loads((tmp_path / "benchmark.json").read_text())
     labels = [r["label"] for r in data["rows"]]
-    assert labels[1] == "astar" and "scripted" in labels[0] and "NOT RL" in labels[0]
+    assert labels == ["rl", "astar"]  # the rl row runs the bundled trained policies
     md = (tmp_path / "benchmark.md").read_text()
     assert "| method |" in md and "ratio to lower bound" in md
 

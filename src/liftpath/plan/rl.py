@@ -3,9 +3,11 @@
 A policy is a callable ``policy(obs) -> action``: observations (n_cranes, 28) as the environment
 gives them (``liftpath.env.observe``), actions (n_cranes, 3) in [-1, 1]. ``load_policy`` finds one:
 
-- a folder with one ONNX file per crane (``TowerCrane1.onnx``, ``TowerCrane2.onnx``, as the
-  training code exports them; needs ``onnxruntime``);
-- ``bundled``: the policies shipped with liftpath (none yet: a one-line error says so);
+- a policy folder written by ``liftpath train`` (``policy.npz`` and ``policy.json``,
+  ``liftpath-policy/1``), run with JAX;
+- a folder with one ONNX file per crane (``TowerCrane1.onnx``, ``TowerCrane2.onnx``; needs
+  ``onnxruntime``);
+- ``bundled``: the case-study policies shipped with liftpath (``liftpath/policies``);
 - ``scripted``: the scripted operator of ``liftpath.env.scripted`` (raise, travel, lower). It is
   NOT a learned policy; plans and tables label it ``scripted``.
 
@@ -39,7 +41,7 @@ def _step(env: object, state: object, action: jax.Array, params: object) -> tupl
 
 
 BUNDLED = Path(__file__).resolve().parent.parent / "policies"
-"""where liftpath's own trained policies will live"""
+"""where liftpath's own trained policies live"""
 
 
 class ScriptedOperator:
@@ -80,11 +82,29 @@ class OnnxPolicy:
         return np.clip(np.stack(out), -1.0, 1.0)
 
 
+class TrainedPolicy:
+    """A ``liftpath train`` policy folder: the networks' deterministic action (no noise)."""
+
+    label = "rl"
+
+    def __init__(self, folder: Path) -> None:
+        from liftpath.learn.networks import deterministic_action
+        from liftpath.learn.policy import load_policy as load_trained
+
+        nets, stats, self.meta = load_trained(folder)
+        self._act = jax.jit(functools.partial(deterministic_action, nets, stats))
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        return np.asarray(self._act(jnp.asarray(obs, jnp.float32)))
+
+
 def load_policy(spec: str | Path, n_cranes: int) -> Policy:
     """A policy from a folder, ``bundled`` or ``scripted``; LiftpathError if there is none."""
     if str(spec) == "scripted":
         return ScriptedOperator()
     folder = BUNDLED if str(spec) == "bundled" else Path(spec)
+    if (folder / "policy.npz").is_file():
+        return TrainedPolicy(folder)
     files = [folder / f"TowerCrane{k + 1}.onnx" for k in range(n_cranes)]
     if not folder.is_dir() or not all(f.is_file() for f in files):
         where = "liftpath ships no trained policy yet" if str(spec) == "bundled" else str(folder)
