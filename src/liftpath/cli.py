@@ -18,6 +18,7 @@ from rich.console import Console
 from rich.table import Table
 
 from liftpath.errors import LiftpathError
+from liftpath.files import atomic_write
 from liftpath.learn import commands as learn_commands
 from liftpath.plan.commands import benchmark_command, plan_command
 from liftpath.report.commands import report as report_command
@@ -224,10 +225,17 @@ def clearance_command(
 def demo(
     out: Annotated[Path, typer.Option("-o", "--out", help="output folder")] = Path("out"),
 ) -> None:
-    """The main job: build the case-study site and report its clearances at the start."""
+    """The main job: the case-study site, both lifts planned with the bundled policies, the plan,
+    its report and the 3D viewer file, and a short summary."""
+    from liftpath.liftplan import save_plan
+    from liftpath.plan.commands import run_method
+    from liftpath.plan.lift import PlanConfig
+    from liftpath.plan.rl import load_policy
+    from liftpath.report.build import build_report, write_report
     from liftpath.scene import Scene, clearance_report
     from liftpath.site import save_site
     from liftpath.site.casestudy import case_study
+    from liftpath.viewer import export_page
 
     site = case_study()
     path = save_site(site, out / "casestudy.site.yaml")
@@ -237,8 +245,29 @@ def demo(
         f"{len(site.modules)} modules to lift; current lifts {', '.join(site.current_lifts)}",
         highlight=False,
     )
-    scene = Scene.from_site(site)
-    print_clearance(clearance_report(scene, np.array([c.start for c in site.cranes])))
+    print_clearance(
+        clearance_report(Scene.from_site(site), np.array([c.start for c in site.cranes]))
+    )
+
+    policy = load_policy("bundled", len(site.cranes))
+    result = run_method(site, tuple(site.current_lifts), "rl", PlanConfig(), {"policy": policy})
+    plan_path = save_plan(result.plan, out / "casestudy.plan.json")
+    report = write_report(build_report(site, result.plan, str(plan_path)), out / "report")
+    viewer = atomic_write(
+        out / "casestudy.viewer.html", export_page(site, result.plan, str(plan_path))
+    )
+    m = result.plan.metrics
+    console.print(
+        f"planned both lifts with the bundled policies (TowerCrane1, TowerCrane2): "
+        f"{'both lifts done' if result.ok else 'FAILED: ' + result.reason}",
+        highlight=False,
+    )
+    for key in ("duration_s", "min_external_clearance_m", "min_internal_clearance_m"):
+        if key in m:
+            console.print(f"  {key}: {m[key]:.2f}", highlight=False)
+    console.print(f"wrote {plan_path}, {report}, {viewer}", highlight=False)
+    if not result.ok:
+        raise typer.Exit(1)
 
 
 def main() -> None:
