@@ -257,8 +257,7 @@ def test_the_tensorboard_writer_writes_readable_scalars(tmp_path):
 def test_evaluate_json_reports_every_metric_of_the_bundled_policies(monkeypatch, capsys):
     from liftpath.learn.policy import bundled_folder
 
-    if not (bundled_folder() / "policy.npz").exists():
-        pytest.skip("no bundled policies in this checkout")
+    assert (bundled_folder() / "policy.npz").exists(), "the bundled policies ship with liftpath"
     code, out, _ = run_cli(
         monkeypatch, capsys, "evaluate", "--policy", "bundled", "--stage", "c1",
         "--episodes", "8", "--seed", "4", "--json",

@@ -22,7 +22,7 @@ def _tunnel(checker, rng):
         m = checker.margins(0, a + s * (b - a))
         if m[0] > 1.0 and m[-1] > 1.0 and m.min() < -0.5:
             return a, b
-    pytest.skip("no tunnelling pair found")
+    raise AssertionError("no tunnelling pair found: widen the search (the rng is seeded)")
 
 
 def test_a_motion_through_an_obstacle_is_refused_though_both_ends_are_clear(loaded_checker):
