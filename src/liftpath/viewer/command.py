@@ -8,22 +8,12 @@ from typing import Annotated
 
 import typer
 
+from liftpath.cli_args import PlanArg, PlanSiteOption, site_and_plan
+
 
 def view(
-    plan_file: Annotated[
-        Path | None,
-        typer.Argument(
-            metavar="PLAN",
-            help="lift plan (liftpath-plan/1 JSON); the scripted demonstration if left out",
-            show_default=False,
-        ),
-    ] = None,
-    site_file: Annotated[
-        Path | None,
-        typer.Option(
-            "--site", help="site file the plan is for; the embedded case study if left out"
-        ),
-    ] = None,
+    plan_file: PlanArg = None,
+    site_file: PlanSiteOption = None,
     export: Annotated[
         Path | None,
         typer.Option("--export", help="write one self-contained HTML file here instead of serving"),
@@ -36,21 +26,10 @@ def view(
     """Show a lift plan in 3D in the browser: both cranes, the site, clearances over time."""
     from liftpath.errors import LiftpathError
     from liftpath.files import atomic_write
-    from liftpath.liftplan import check_plan_fits_site, load_plan, scripted_plan
-    from liftpath.site import load_site
-    from liftpath.site.casestudy import case_study
     from liftpath.viewer import export_page
     from liftpath.viewer.serve import make_server, server_url
 
-    site = case_study() if site_file is None else load_site(site_file)
-    plan = scripted_plan(site) if plan_file is None else load_plan(plan_file)
-    source = "scripted demonstration" if plan_file is None else plan_file.name
-    try:
-        check_plan_fits_site(site, plan)
-    except LiftpathError as e:
-        where = plan_file if plan_file is not None else "plan"
-        hint = "" if site_file is not None else " (give its site with --site)"
-        raise LiftpathError(f"{where}: {e}{hint}") from None
+    site, plan, source = site_and_plan(plan_file, site_file)
     page = export_page(site, plan, source)
     if export is not None:
         try:
