@@ -1,3 +1,5 @@
+import sys
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, settings
@@ -28,3 +30,17 @@ def random_boxes(rng: np.random.Generator, n: int, spread: float = 8.0) -> np.nd
     half = rng.uniform(0.05, 5.0, (n, 3))
     yaw = rng.uniform(-np.pi, np.pi, (n, 1))
     return np.concatenate([centre, half, yaw], 1)
+
+
+def run_cli(monkeypatch, capsys, *args):
+    """Run ``liftpath ARGS`` in-process: (exit status, stdout, stderr)."""
+    from liftpath.cli import main
+
+    monkeypatch.setattr(sys, "argv", ["liftpath", *args])
+    try:
+        main()
+        code = 0
+    except SystemExit as e:
+        code = e.code or 0
+    out, err = capsys.readouterr()
+    return code, out, err

@@ -1,23 +1,11 @@
 """The command line: outputs, exit statuses and one-line errors."""
 
 import json
-import sys
 
 import pytest
 import yaml
 
-from liftpath.cli import main
-
-
-def run(monkeypatch, capsys, *args):
-    monkeypatch.setattr(sys, "argv", ["liftpath", *args])
-    try:
-        main()
-        code = 0
-    except SystemExit as e:
-        code = e.code or 0
-    out, err = capsys.readouterr()
-    return code, out, err
+from conftest import run_cli as run
 
 
 def test_site_casestudy_writes_a_file_that_validates(monkeypatch, capsys, tmp_path):

@@ -2,7 +2,6 @@
 
 import dataclasses
 import json
-import sys
 
 import chex
 import jax
@@ -11,7 +10,7 @@ import numpy as np
 import pytest
 
 import liftpath.env as lenv
-from liftpath.cli import main
+from conftest import run_cli
 from liftpath.env.core import make_env
 from liftpath.env.scripted import scripted_action
 from liftpath.env.tasks import random_lift_tasks
@@ -47,17 +46,6 @@ TINY_RUN = {
 @pytest.fixture(scope="module")
 def c1():
     return lenv.make(stage="c1", n_tasks=16, seed=3, max_steps=80)
-
-
-def run_cli(monkeypatch, capsys, *args):
-    monkeypatch.setattr(sys, "argv", ["liftpath", *args])
-    try:
-        main()
-        code = 0
-    except SystemExit as e:
-        code = e.code or 0
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def test_the_update_step_is_traced_once(c1):

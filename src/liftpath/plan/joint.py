@@ -29,6 +29,7 @@ from liftpath.plan.certificate import (
 )
 from liftpath.plan.coordinate import Outcome, _timed_samples, to_lift_plan, verify, warm_up
 from liftpath.plan.lift import LiftResult, PlanConfig, hook_length, lift_points
+from liftpath.plan.rrt import trolley_hook_space
 from liftpath.plan.timing import (
     Trajectory,
     concat,
@@ -96,14 +97,8 @@ def _rrt_connect(problem: JointProblem, a: np.ndarray, b: np.ndarray) -> np.ndar
     space = ob.CompoundStateSpace()
     cranes = [problem.checker.scene.site.cranes[k] for k in problem.idx]
     for crane in cranes:
-        rh = ob.RealVectorStateSpace(2)
-        bounds = ob.RealVectorBounds(2)
-        for i, (lo, hi) in enumerate((crane.trolley_range, crane.hook_range)):
-            bounds.setLow(i, float(lo))
-            bounds.setHigh(i, float(hi))
-        rh.setBounds(bounds)
         space.addSubspace(ob.SO2StateSpace(), 1.0 / crane.max_speed[0])
-        space.addSubspace(rh, 1.0)
+        space.addSubspace(trolley_hook_space(ob, crane), 1.0)
     setup = og.SimpleSetup(space)
     si = setup.getSpaceInformation()
 

@@ -72,18 +72,23 @@ def plan_rrt(problem: LegProblem) -> np.ndarray | None:
     return q
 
 
-def _circle_space(ob: object, problem: LegProblem) -> tuple[object, object, object]:
-    """SO(2) x R², weighted so that distance is travel time at top speed."""
-    crane = problem.crane
-    space = ob.CompoundStateSpace()
-    rh = ob.RealVectorStateSpace(2)
+def trolley_hook_space(ob: object, crane: object) -> object:
+    """OMPL's R² of (trolley radius, hook depth), bounded by the crane's ranges."""
+    space = ob.RealVectorStateSpace(2)
     bounds = ob.RealVectorBounds(2)
     for i, (lo, hi) in enumerate((crane.trolley_range, crane.hook_range)):
         bounds.setLow(i, float(lo))
         bounds.setHigh(i, float(hi))
-    rh.setBounds(bounds)
+    space.setBounds(bounds)
+    return space
+
+
+def _circle_space(ob: object, problem: LegProblem) -> tuple[object, object, object]:
+    """SO(2) x R², weighted so that distance is travel time at top speed."""
+    crane = problem.crane
+    space = ob.CompoundStateSpace()
     space.addSubspace(ob.SO2StateSpace(), 1.0 / crane.max_speed[0])
-    space.addSubspace(rh, 1.0 / max(crane.max_speed[1], crane.max_speed[2]))
+    space.addSubspace(trolley_hook_space(ob, crane), 1.0 / max(crane.max_speed[1:]))
 
     def to_q(s: object) -> np.ndarray:
         return np.array([s[0].value, s[1][0], s[1][1]])
