@@ -277,6 +277,60 @@ def safe_tasks(site: Site, tasks: TaskPool, margin: float = 1.0) -> np.ndarray:
     return np.asarray(jax.jit(jax.vmap(safe))(jnp.arange(tasks.start_q.shape[0])))
 
 
+BEARINGS = 180
+"""slew bearings (every 2 degrees) at which ``slew_reachable`` tests the moving crane"""
+RADII = 12
+"""trolley radii (across its range) at which ``slew_reachable`` tests each bearing"""
+
+
+def slew_reachable(site: Site, tasks: TaskPool) -> np.ndarray:
+    """(p,) false for the tasks that no motion can complete while the other cranes stay parked.
+
+    A moving crane can slew past a bearing only if some trolley radius there, hook at its
+    highest, keeps the rules against the cranes that stay where they are (its jib and
+    counter-jib cannot be retracted). A lift is possible only if, for the way to the pick-up
+    (empty) and the way to the set-down (loaded), one direction of slew passes only such bearings.
+    This is a necessary condition, not a plan: a task that passes may still need a detour.
+    """
+    env, params = make_env(site, tasks)
+    bearings = jnp.linspace(-jnp.pi, jnp.pi, BEARINGS, endpoint=False)
+
+    def passable(state: EnvState, k: int, loaded: bool) -> chex.Array:
+        """(BEARINGS,) whether crane k, alone moving, fits at each bearing at some radius."""
+        lo, hi = params.cranes.q_min[k, 1], params.cranes.q_max[k, 1]
+        radii = jnp.linspace(lo, hi, RADII)
+
+        def fits(bearing: chex.Array, radius: chex.Array) -> chex.Array:
+            q = state.q.at[k].set(jnp.stack([bearing, radius, params.cranes.q_min[k, 2]]))
+            at = state.replace(q=q, loaded=state.loaded.at[k].set(loaded))
+            return jnp.all(env.clearance(params, at).internal_ok)
+
+        grid = jax.vmap(lambda b: jax.vmap(lambda r: fits(b, r))(radii))(bearings)
+        return jnp.any(grid, -1)
+
+    def leg(free: chex.Array, start: chex.Array, end: chex.Array) -> chex.Array:
+        between = []
+        for sign in (1.0, -1.0):
+            ahead = (sign * (bearings - start)) % (2 * jnp.pi)
+            span = (sign * (end - start)) % (2 * jnp.pi)
+            between.append(jnp.all(free | (ahead >= span)))
+        return between[0] | between[1]
+
+    def reachable(task: chex.Array) -> chex.Array:
+        state = _initial_state(params, task)
+        t = _task_fields(state)
+        ok = jnp.bool_(True)
+        for k in range(state.q.shape[0]):
+            empty, loaded = passable(state, k, False), passable(state, k, True)
+            ok &= ~t.active[k] | (
+                leg(empty, t.start_q[k, 0], t.pick_q[k, 0])
+                & leg(loaded, t.pick_q[k, 0], t.place_q[k, 0])
+            )
+        return ok
+
+    return np.asarray(jax.jit(jax.vmap(reachable))(jnp.arange(tasks.start_q.shape[0])))
+
+
 def make(
     env_id: str = "DualCrane-v0",
     site: Site | str | None = None,

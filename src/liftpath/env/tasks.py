@@ -168,7 +168,7 @@ def _parked_q(
 
 def random_lift_tasks(site: Site, stage: str, n_tasks: int, seed: int = 0) -> TaskPool:
     """``n_tasks`` random lifts of the site's modules from random, rule-abiding starts."""
-    from liftpath.env.core import safe_tasks
+    from liftpath.env.core import safe_tasks, slew_reachable
 
     _check_stage(site, stage)
     rng = np.random.default_rng(seed)
@@ -179,7 +179,10 @@ def random_lift_tasks(site: Site, stage: str, n_tasks: int, seed: int = 0) -> Ta
     count = 0
     for _ in range(20):
         pool = _pool([_random_task(site, stage, by_crane, rng) for _ in range(2 * n_tasks + 8)])
-        safe = np.flatnonzero(safe_tasks(site, pool))[: n_tasks - count]
+        ok = safe_tasks(site, pool)
+        if stage == "c2":  # the parked crane must leave the learner a way round
+            ok = ok & slew_reachable(site, pool)
+        safe = np.flatnonzero(ok)[: n_tasks - count]
         kept.append(jax.tree_util.tree_map(lambda x, s=safe: x[s], pool))
         count += len(safe)
         if count == n_tasks:

@@ -57,49 +57,149 @@ def prior_constants(cranes: object) -> dict:
         "v_max": jnp.asarray(cranes.v_max, f32),
         "a_max": jnp.asarray(cranes.a_max, f32),
         "jib_length": jnp.asarray(cranes.jib_length, f32),
+        "counter_jib": jnp.asarray(cranes.counter_jib_length, f32),
         "other_r_max": jnp.asarray(cranes.q_max[other, 1], f32),
         "other_jib": jnp.asarray(cranes.jib_length[other], f32),
+        "other_counter_jib": jnp.asarray(cranes.counter_jib_length[other], f32),
         "upper": jnp.asarray(cranes.jib_z > cranes.jib_z[other], f32),
+        # the hook depth that puts the hook block 2.5 m under the other crane's jib
+        "under_depth": jnp.asarray(
+            cranes.jib_z - cranes.jib_z[other] + cranes.geom("hook_block_height") + 2.5, f32
+        ),
     }
 
 
-def detour(c: dict, obs: chex.Array) -> chex.Array:
-    """The slew error (rad) the operator should follow: the long way round when the short way
-    sweeps through the other crane and the long way does not.
+JIB_POINTS = jnp.linspace(0.1, 1.0, 10)
+"""where along the other crane's jib the detour rule looks (fractions of its length)"""
+COUNTER_JIB_POINTS = jnp.array([1 / 3, 2 / 3, 1.0])
+LOADED_REACH_M = 8.0
+"""distance [m] within which a structure point is in the way of a module at its height"""
+ROPE_REACH_M = 3.5
+"""distance [m] within which a structure point is in the way of a hoist rope or hook block"""
+HOOK_REACH_M = 6.0
+"""radial distance [m] within which the other crane's hook is in the way of this crane's hook"""
 
-    The lower crane's jib must not sweep the other crane's hoist rope and hook; the upper crane's
-    load must not sweep the other crane's jib. Both are read from the observation: the other
-    crane's mast offset (entries 26, 27), slew (17, 18) and trolley (19).
-    """
-    from liftpath.crane.kinematics import wrap_angle
 
+def _other_crane_points(c: dict, obs: chex.Array) -> tuple[chex.Array, chex.Array]:
+    """The other crane's hook, mast, jib and counter-jib as points (..., P) x, y [m] in this
+    crane's mast frame (world axes), read from the observation: its mast offset (entries 26,
+    27), slew (17, 18) and trolley (19)."""
     phi = jnp.arctan2(obs[..., 0], obs[..., 1])
-    e = obs[..., 7] * jnp.pi
     a, b = obs[..., 26] * 100.0, obs[..., 27] * 100.0  # SITE_SCALE
     cos, sin = jnp.cos(phi), jnp.sin(phi)
     ox, oy = a * cos - b * sin, a * sin + b * cos
     other_phi = jnp.arctan2(obs[..., 17], obs[..., 18])
     hook_r = obs[..., 19] * c["other_r_max"]
-    along = jnp.array([0.2, 0.4, 0.6, 0.8, 1.0]) * c["other_jib"][..., None]
-    along = jnp.broadcast_to(along, (*hook_r.shape, 5))
-    radius = jnp.concatenate([hook_r[..., None], along], -1)  # (..., 6): hook, then jib points
-    px = ox[..., None] + radius * jnp.cos(other_phi)[..., None]
-    py = oy[..., None] + radius * jnp.sin(other_phi)[..., None]
-    dist = jnp.hypot(px, py)
-    is_hook = jnp.arange(6) == 0
-    r = obs[..., 2] * c["r_max"]
-    near_load = jnp.abs(dist - r[..., None])
+    shape = hook_r.shape
+    along = jnp.concatenate(
+        [
+            hook_r[..., None],
+            jnp.zeros((*shape, 1)),
+            jnp.broadcast_to(JIB_POINTS * c["other_jib"][..., None], (*shape, JIB_POINTS.size)),
+            jnp.broadcast_to(
+                -COUNTER_JIB_POINTS * c["other_counter_jib"][..., None],
+                (*shape, COUNTER_JIB_POINTS.size),
+            ),
+        ],
+        -1,
+    )
+    px = ox[..., None] + along * jnp.cos(other_phi)[..., None]
+    py = oy[..., None] + along * jnp.sin(other_phi)[..., None]
+    return px, py
+
+
+IS_HOOK = jnp.arange(2 + JIB_POINTS.size + COUNTER_JIB_POINTS.size) == 0
+IS_MAST = jnp.arange(IS_HOOK.size) == 1
+
+
+def _travel(distance: chex.Array, v_max: chex.Array, a_max: chex.Array) -> chex.Array:
+    """Time [s] to cover ``distance`` from rest at most ``v_max``, accelerating at ``a_max``."""
+    ramp = 0.5 * v_max**2 / a_max
+    return jnp.where(
+        distance < ramp, jnp.sqrt(2.0 * distance / a_max), (distance - ramp) / v_max + v_max / a_max
+    )
+
+
+def _covered(time: chex.Array, v_max: chex.Array, a_max: chex.Array) -> chex.Array:
+    """Distance covered from rest in ``time`` (the inverse of ``_travel``)."""
+    ramp_time = v_max / a_max
+    return jnp.where(
+        time < ramp_time, 0.5 * a_max * time**2, v_max * (time - ramp_time) + 0.5 * v_max**2 / a_max
+    )
+
+
+def _radius_when_passing(c: dict, obs: chex.Array, ahead: chex.Array) -> chex.Array:
+    """(..., P) the trolley radius when the slew has turned ``ahead`` (..., P) [rad]: both drives
+    start together from rest and the trolley heads for the target (an estimate: the operator's
+    braking makes the true trolley a little slower)."""
+    r = obs[..., 2:3] * c["r_max"][..., None]
+    dr = obs[..., 8:9] * c["r_max"][..., None]
+    v, a = c["v_max"][..., None, :], c["a_max"][..., None, :]
+    time = _travel(ahead, v[..., 0], a[..., 0])
+    return r + jnp.sign(dr) * jnp.minimum(jnp.abs(dr), _covered(time, v[..., 1], a[..., 1]))
+
+
+def _blocked(c: dict, obs: chex.Array, sweep: chex.Array, under: chex.Array) -> chex.Array:
+    """(...,) whether slewing by ``sweep`` (signed, rad) passes through the other crane.
+
+    The lower crane's jib must not sweep the other crane's hoist rope or mast, nor its
+    counter-jib (the opposite bearing) those within the counter-jib's reach. What hangs from
+    the upper crane (the hook, and the module when it carries one, only the rope when it hangs
+    ``under`` the other jib) must not sweep the other crane's hook, jib or mast, at the radius
+    its trolley will have when it passes them. A point counts only if it lies strictly between
+    the jib's bearing now and the target's: the target itself was checked when the task was
+    made, and a point there would block both ways.
+    """
+    phi = jnp.arctan2(obs[..., 0], obs[..., 1])[..., None]
+    px, py = _other_crane_points(c, obs)
+    bearing, dist = jnp.arctan2(py, px), jnp.hypot(px, py)
+    direction, span = jnp.sign(sweep)[..., None], jnp.abs(sweep)[..., None]
+    ahead = (direction * (bearing - phi)) % (2.0 * jnp.pi)
+    behind = (direction * (bearing + jnp.pi - phi)) % (2.0 * jnp.pi)  # the counter-jib's view
+    jib_reach = c["jib_length"][..., None] + DETOUR_MARGIN_M
+    cj_reach = c["counter_jib"][..., None] + DETOUR_MARGIN_M
+    rope_or_mast = IS_HOOK | IS_MAST
+    lower_hit = rope_or_mast & (
+        ((ahead < span) & (dist <= jib_reach)) | ((behind < span) & (dist <= cj_reach))
+    )
     loaded = obs[..., 10:11] > 0.5
-    upper = c["upper"][..., None] > 0.5
-    lower_rule = is_hook & (dist <= c["jib_length"][..., None] + DETOUR_MARGIN_M)
-    upper_rule = (~is_hook & loaded & (near_load < 8.0)) | (is_hook & (near_load < 6.0))
-    relevant = jnp.where(upper, upper_rule, lower_rule) & (obs[..., 16:17] > 0.5)
-    delta = wrap_angle(jnp.arctan2(py, px) - phi[..., None])
-    margin = jnp.arctan2(DETOUR_MARGIN_M, jnp.maximum(dist, 1.0))
-    ahead = jnp.sign(delta) == jnp.sign(e)[..., None]
-    short = jnp.any(relevant & ahead & (jnp.abs(delta) < jnp.abs(e)[..., None] + margin), -1)
-    long = jnp.any(relevant & (~ahead | (jnp.abs(delta) < margin)), -1)
-    return jnp.where(short & ~long, e - jnp.sign(e) * 2.0 * jnp.pi, e)
+    structure = jnp.where(loaded & ~under[..., None], LOADED_REACH_M, ROPE_REACH_M)
+    reach = jnp.where(IS_HOOK, HOOK_REACH_M, structure)
+    gap = jnp.abs(dist - _radius_when_passing(c, obs, ahead))
+    upper_hit = (ahead < span) & (gap < reach)
+    hit = jnp.where(c["upper"][..., None] > 0.5, upper_hit, lower_hit)
+    return jnp.any(hit & (obs[..., 16:17] > 0.5), -1)
+
+
+def detour(c: dict, obs: chex.Array, under: chex.Array | None = None) -> chex.Array:
+    """The slew error (rad) the operator should follow: the long way round when the short way
+    sweeps through the other crane and the long way does not (see ``_blocked``)."""
+    under = jnp.zeros(obs.shape[:-1], bool) if under is None else under
+    e = obs[..., 7] * jnp.pi
+    long = e - jnp.sign(e) * 2.0 * jnp.pi
+    take_long = _blocked(c, obs, e, under) & ~_blocked(c, obs, long, under)
+    return jnp.where(take_long, long, e)
+
+
+def travel_depth(c: dict, obs: chex.Array) -> chex.Array:
+    """(...,) the hook depth [m] to travel at: the highest, except for the upper crane carrying
+    a module where the other crane's jib or mast is within ``LOADED_REACH_M`` of where the hook
+    is or where it goes: there the module travels with its hook block under the other jib, so
+    that only the rope has to pass it (at most the target's depth)."""
+    px, py = _other_crane_points(c, obs)
+    phi = jnp.arctan2(obs[..., 0], obs[..., 1])
+    r = obs[..., 2] * c["r_max"]
+    target_phi, target_r = phi + obs[..., 7] * jnp.pi, r + obs[..., 8] * c["r_max"]
+
+    def near(bearing: chex.Array, radius: chex.Array) -> chex.Array:
+        x, y = radius * jnp.cos(bearing), radius * jnp.sin(bearing)
+        close = jnp.hypot(px - x[..., None], py - y[..., None]) < LOADED_REACH_M
+        return jnp.any(close & ~IS_HOOK, -1)
+
+    crowded = near(phi, r) | near(target_phi, target_r)
+    low = (c["upper"] > 0.5) & (obs[..., 10] > 0.5) & (obs[..., 16] > 0.5) & crowded
+    target_depth = (obs[..., 3] + obs[..., 9]) * c["h_max"]
+    return jnp.where(low, jnp.minimum(c["under_depth"], target_depth), c["h_min"])
 
 
 def gate(c: dict, obs: chex.Array) -> chex.Array:
@@ -113,23 +213,25 @@ def scripted_prior(c: dict, obs: chex.Array) -> chex.Array:
     """The scripted operator's action (..., 3) for one crane, from its observation (..., OBS_SIZE).
 
     Same rule as ``liftpath.env.scripted.scripted_action`` (raise the hook to travel height, slew
-    and trolley over the target, lower onto it, each axis on a braking profile), with one addition
-    for two cranes: the slew goes the long way round when the short way would sweep through the
-    other crane (``detour``).
+    and trolley over the target, lower onto it, each axis on a braking profile), with two
+    additions for two cranes: the slew goes the long way round when the short way would sweep
+    through the other crane (``detour``), and the upper crane carries its module under the other
+    crane's jib near it (``travel_depth``).
     """
     from liftpath.env.scripted import PLAN_TOLERANCE
 
     c = jax.tree_util.tree_map(jax.lax.stop_gradient, c)
     scale = jnp.stack([jnp.full_like(c["r_max"], jnp.pi), c["r_max"], c["h_max"]], -1)
     error = obs[..., 7:10] * scale
-    error = error.at[..., 0].set(detour(c, obs))
     depth = obs[..., 3] * c["h_max"]
+    travel = travel_depth(c, obs)
+    error = error.at[..., 0].set(detour(c, obs, travel > c["h_min"] + 0.5))
     over = (jnp.abs(error[..., 0]) < PLAN_TOLERANCE[0]) & (
         jnp.abs(error[..., 1]) < PLAN_TOLERANCE[1]
     )
-    high = depth <= c["h_min"] + 0.5
-    hoist = jnp.where(over, error[..., 2], c["h_min"] - depth)
-    plan = jnp.where((high | over)[..., None], error[..., :2], 0.0)
+    at_travel = jnp.abs(depth - travel) <= 0.5
+    hoist = jnp.where(over, error[..., 2], travel - depth)
+    plan = jnp.where((at_travel | over)[..., None], error[..., :2], 0.0)
     wanted = jnp.concatenate([plan, hoist[..., None]], -1)
     speed = jnp.minimum(c["v_max"], jnp.sqrt(2.0 * c["a_max"] * jnp.abs(wanted)) * 0.8)
     action = jnp.clip(jnp.sign(wanted) * speed / c["v_max"], -1.0, 1.0)
