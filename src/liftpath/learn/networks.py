@@ -41,7 +41,7 @@ noise fade out, so that the final approach is the operator's (exact docking on t
 set-down points)"""
 NOISE_FLOOR = 0.05
 """fraction of the exploration noise kept over the target"""
-DETOUR_MARGIN_M = 4.0
+DETOUR_MARGIN_M = 3.5
 """margin [m] of the detour rule around the other crane's hook and jib"""
 
 
@@ -69,13 +69,18 @@ def prior_constants(cranes: object) -> dict:
     }
 
 
+COUNTER_JIB_MARGIN_M = 3.0
+"""margin [m] of the detour rule around the other crane's rope from the counter-jib's end"""
 JIB_POINTS = jnp.linspace(0.1, 1.0, 10)
 """where along the other crane's jib the detour rule looks (fractions of its length)"""
 COUNTER_JIB_POINTS = jnp.array([1 / 3, 2 / 3, 1.0])
 LOADED_REACH_M = 8.0
 """distance [m] within which a structure point is in the way of a module at its height"""
-ROPE_REACH_M = 3.5
+ROPE_REACH_M = 4.5
 """distance [m] within which a structure point is in the way of a hoist rope or hook block"""
+APPROACH_M = 12.0
+"""horizontal distance [m] from the target within which the upper crane lowers its module
+under the other jib if that jib is near the target"""
 HOOK_REACH_M = 6.0
 """radial distance [m] within which the other crane's hook is in the way of this crane's hook"""
 
@@ -139,8 +144,19 @@ def _radius_when_passing(c: dict, obs: chex.Array, ahead: chex.Array) -> chex.Ar
     return r + jnp.sign(dr) * jnp.minimum(jnp.abs(dr), _covered(time, v[..., 1], a[..., 1]))
 
 
-def _blocked(c: dict, obs: chex.Array, sweep: chex.Array, under: chex.Array) -> chex.Array:
-    """(...,) whether slewing by ``sweep`` (signed, rad) passes through the other crane.
+def _positive_angle(angle: chex.Array) -> chex.Array:
+    """An angle in [-2π, 4π) as the same bearing in [0, 2π) (no modulo: ONNX export)."""
+    turn = 2.0 * jnp.pi
+    return jnp.where(angle < 0.0, angle + turn, jnp.where(angle >= turn, angle - turn, angle))
+
+
+CLEAR = 1.0e3
+"""the margin of a slew that passes nothing of the other crane"""
+
+
+def _slew_margin(c: dict, obs: chex.Array, sweep: chex.Array, under: chex.Array) -> chex.Array:
+    """(...,) how much room [m] slewing by ``sweep`` (signed, rad) leaves the other crane:
+    negative where it passes through it, ``CLEAR`` where it passes nothing.
 
     The lower crane's jib must not sweep the other crane's hoist rope or mast, nor its
     counter-jib (the opposite bearing) those within the counter-jib's reach. What hangs from
@@ -154,38 +170,41 @@ def _blocked(c: dict, obs: chex.Array, sweep: chex.Array, under: chex.Array) -> 
     px, py = _other_crane_points(c, obs)
     bearing, dist = jnp.arctan2(py, px), jnp.hypot(px, py)
     direction, span = jnp.sign(sweep)[..., None], jnp.abs(sweep)[..., None]
-    ahead = (direction * (bearing - phi)) % (2.0 * jnp.pi)
-    behind = (direction * (bearing + jnp.pi - phi)) % (2.0 * jnp.pi)  # the counter-jib's view
-    jib_reach = c["jib_length"][..., None] + DETOUR_MARGIN_M
-    cj_reach = c["counter_jib"][..., None] + DETOUR_MARGIN_M
+    ahead = _positive_angle(direction * (bearing - phi)) < span
+    behind = _positive_angle(direction * (bearing + jnp.pi - phi)) < span  # the counter-jib's
+    passed = ahead | behind
     rope_or_mast = IS_HOOK | IS_MAST
-    lower_hit = rope_or_mast & (
-        ((ahead < span) & (dist <= jib_reach)) | ((behind < span) & (dist <= cj_reach))
-    )
+    jib_room = jnp.where(ahead & rope_or_mast, dist - c["jib_length"][..., None], CLEAR)
+    cj_room = jnp.where(behind & rope_or_mast, dist - c["counter_jib"][..., None], CLEAR)
+    lower_room = jnp.minimum(jib_room - DETOUR_MARGIN_M, cj_room - COUNTER_JIB_MARGIN_M)
     loaded = obs[..., 10:11] > 0.5
     structure = jnp.where(loaded & ~under[..., None], LOADED_REACH_M, ROPE_REACH_M)
     reach = jnp.where(IS_HOOK, HOOK_REACH_M, structure)
-    gap = jnp.abs(dist - _radius_when_passing(c, obs, ahead))
-    upper_hit = (ahead < span) & (gap < reach)
-    hit = jnp.where(c["upper"][..., None] > 0.5, upper_hit, lower_hit)
-    return jnp.any(hit & (obs[..., 16:17] > 0.5), -1)
+    bearing_ahead = _positive_angle(direction * (bearing - phi))
+    gap = jnp.abs(dist - _radius_when_passing(c, obs, bearing_ahead))
+    upper_room = jnp.where(ahead, gap - reach, CLEAR)
+    upper = c["upper"][..., None]
+    room = upper * upper_room + (1.0 - upper) * lower_room
+    room = jnp.where(passed & (obs[..., 16:17] > 0.5), room, CLEAR)
+    return jnp.min(room, -1)
 
 
 def detour(c: dict, obs: chex.Array, under: chex.Array | None = None) -> chex.Array:
     """The slew error (rad) the operator should follow: the long way round when the short way
-    sweeps through the other crane and the long way does not (see ``_blocked``)."""
+    passes through the other crane and the long way leaves more room (see ``_slew_margin``)."""
     under = jnp.zeros(obs.shape[:-1], bool) if under is None else under
     e = obs[..., 7] * jnp.pi
     long = e - jnp.sign(e) * 2.0 * jnp.pi
-    take_long = _blocked(c, obs, e, under) & ~_blocked(c, obs, long, under)
-    return jnp.where(take_long, long, e)
+    short_room, long_room = _slew_margin(c, obs, e, under), _slew_margin(c, obs, long, under)
+    return jnp.where((short_room < 0.0) & (long_room > short_room), long, e)
 
 
 def travel_depth(c: dict, obs: chex.Array) -> chex.Array:
     """(...,) the hook depth [m] to travel at: the highest, except for the upper crane carrying
     a module where the other crane's jib or mast is within ``LOADED_REACH_M`` of where the hook
-    is or where it goes: there the module travels with its hook block under the other jib, so
-    that only the rope has to pass it (at most the target's depth)."""
+    is or where it is within ``APPROACH_M`` of, or where neither way round is clear high: there the module travels with its hook block
+    under the other jib, so that only the rope has to pass it (at most the target's depth), unless
+    an obstacle lies within 1.5 m underneath."""
     px, py = _other_crane_points(c, obs)
     phi = jnp.arctan2(obs[..., 0], obs[..., 1])
     r = obs[..., 2] * c["r_max"]
@@ -196,10 +215,51 @@ def travel_depth(c: dict, obs: chex.Array) -> chex.Array:
         close = jnp.hypot(px - x[..., None], py - y[..., None]) < LOADED_REACH_M
         return jnp.any(close & ~IS_HOOK, -1)
 
-    crowded = near(phi, r) | near(target_phi, target_r)
-    low = (c["upper"] > 0.5) & (obs[..., 10] > 0.5) & (obs[..., 16] > 0.5) & crowded
+    to_target = jnp.hypot(r * obs[..., 7] * jnp.pi, obs[..., 8] * c["r_max"])
+    crowded = near(phi, r) | (near(target_phi, target_r) & (to_target < APPROACH_M))
+    e = obs[..., 7] * jnp.pi
+    high = jnp.zeros(obs.shape[:-1], bool)
+    long = e - jnp.sign(e) * 2 * jnp.pi
+    no_way_high = (_slew_margin(c, obs, e, high) < 0) & (_slew_margin(c, obs, long, high) < 0)
+    # something close underneath (a building the module would pass over) keeps it high
+    floor_close = (obs[..., 12] < 0.3) & (obs[..., 15] < -0.5)
+    low = (
+        (c["upper"] > 0.5)
+        & (obs[..., 10] > 0.5)
+        & (obs[..., 16] > 0.5)
+        & (crowded | no_way_high)
+        & ~floor_close
+    )
     target_depth = (obs[..., 3] + obs[..., 9]) * c["h_max"]
     return jnp.where(low, jnp.minimum(c["under_depth"], target_depth), c["h_min"])
+
+
+PASSING_WINDOW = 0.35
+"""slew angle [rad] ahead within which the upper crane keeps its trolley clear of the other crane"""
+
+
+def clearing_radius(c: dict, obs: chex.Array, slew: chex.Array, under: chex.Array) -> chex.Array:
+    """(...,) the trolley error [m] to follow: toward the target, but for the upper crane kept
+    clear (inside or outside, whichever side it is on) of the other crane's parts that the slew
+    is about to pass within ``PASSING_WINDOW``."""
+    r = obs[..., 2] * c["r_max"]
+    target = r + obs[..., 8] * c["r_max"]
+    phi = jnp.arctan2(obs[..., 0], obs[..., 1])[..., None]
+    px, py = _other_crane_points(c, obs)
+    bearing, dist = jnp.arctan2(py, px), jnp.hypot(px, py)
+    ahead = _positive_angle(jnp.sign(slew)[..., None] * (bearing - phi))
+    loaded = obs[..., 10:11] > 0.5
+    structure = jnp.where(loaded & ~under[..., None], LOADED_REACH_M, ROPE_REACH_M)
+    reach = jnp.where(IS_HOOK, HOOK_REACH_M, structure)
+    close = (ahead < jnp.minimum(PASSING_WINDOW, jnp.abs(slew)[..., None])) & (
+        jnp.abs(dist - r[..., None]) < reach
+    )
+    close = close & (obs[..., 16:17] > 0.5) & (c["upper"][..., None] > 0.5)
+    outside = r[..., None] >= dist
+    lo = jnp.max(jnp.where(close & outside, dist + reach, -CLEAR), -1)
+    hi = jnp.min(jnp.where(close & ~outside, dist - reach, CLEAR), -1)
+    kept = jnp.where(lo <= hi, jnp.clip(target, lo, hi), target)
+    return kept - r
 
 
 def gate(c: dict, obs: chex.Array) -> chex.Array:
@@ -225,7 +285,9 @@ def scripted_prior(c: dict, obs: chex.Array) -> chex.Array:
     error = obs[..., 7:10] * scale
     depth = obs[..., 3] * c["h_max"]
     travel = travel_depth(c, obs)
-    error = error.at[..., 0].set(detour(c, obs, travel > c["h_min"] + 0.5))
+    under = travel > c["h_min"] + 0.5
+    slew = detour(c, obs, under)
+    error = jnp.stack([slew, clearing_radius(c, obs, slew, under), error[..., 2]], -1)
     over = (jnp.abs(error[..., 0]) < PLAN_TOLERANCE[0]) & (
         jnp.abs(error[..., 1]) < PLAN_TOLERANCE[1]
     )

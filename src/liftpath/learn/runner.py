@@ -145,6 +145,7 @@ class Curriculum:
             if pcfg.bc_updates:
                 run.ts, _ = bc_fn(run.ts, params)
                 run.bc_steps = pcfg.bc_updates * pcfg.batch_size
+            self._check(run, scfg, eval_fn, eval_params, run.bc_steps)  # where the stage starts
             run.wall = time.perf_counter() - setup
         else:
             run.ts = resumed["ts"]
@@ -155,6 +156,8 @@ class Curriculum:
                 run.history[k] = list(resumed["extra"][f"history/{k}"])
             for k in EVAL_KEYS:
                 run.evals[k] = list(resumed["extra"][f"evals/{k}"])
+            run.best = resumed["best"]
+            run.best_score = tuple(resumed["meta"]["best_score"])
         per_chunk = cfg.updates_per_chunk * pcfg.batch_size
         max_chunks = max(1, -(-(scfg.max_env_steps - run.bc_steps) // per_chunk))
         last_eval = {k: v[-1] for k, v in run.evals.items()} if run.evals["env_steps"] else None
@@ -170,22 +173,7 @@ class Curriculum:
                 for k in HISTORY_KEYS[1:]:
                     run.history[k].append(float(metrics[k][u]))
             if run.chunk % cfg.eval_every == 0 or run.chunk == max_chunks:
-                theta = (run.ts.nets, run.ts.stats)
-                summary = summarise(eval_params, jax.device_get(eval_fn(theta, eval_params)))
-                last_eval = {
-                    "env_steps": steps,
-                    "success": summary["success_rate"],
-                    "collision": summary["collision_rate"],
-                    "min_external": _num(summary["min_external_clearance_m"]),
-                    "min_internal": _num(summary["min_internal_clearance_m"]),
-                }
-                for k in EVAL_KEYS:
-                    run.evals[k].append(last_eval[k])
-                passed = (
-                    steps >= scfg.min_env_steps
-                    and summary["success_rate"] >= scfg.success
-                    and summary["collision_rate"] <= scfg.max_collision
-                )
+                last_eval, passed = self._check(run, scfg, eval_fn, eval_params, steps)
             run.wall += time.perf_counter() - t0
             self._log(writer, stage, metrics, steps, last_eval, run.wall, scfg.max_env_steps)
             if run.chunk % cfg.checkpoint_every == 0 and not passed and run.chunk < max_chunks:
@@ -194,14 +182,41 @@ class Curriculum:
         run.steps = run.bc_steps + run.chunk * per_chunk
         return self._finish(run, scfg, eval_fn, eval_params)
 
+    def _check(
+        self, run: _StageRun, scfg: StageConfig, eval_fn: Callable, eval_params: object, steps: int
+    ) -> tuple[dict, bool]:
+        """One held-out success check: its figures, whether the stage's criterion is met, and
+        the policy kept if it is the best so far (criterion met, then success, then fewer
+        collisions; the earlier policy on a tie)."""
+        theta = (run.ts.nets, run.ts.stats)
+        summary = summarise(eval_params, jax.device_get(eval_fn(theta, eval_params)))
+        figures = {
+            "env_steps": steps,
+            "success": summary["success_rate"],
+            "collision": summary["collision_rate"],
+            "min_external": _num(summary["min_external_clearance_m"]),
+            "min_internal": _num(summary["min_internal_clearance_m"]),
+        }
+        for k in EVAL_KEYS:
+            run.evals[k].append(figures[k])
+        meets = (
+            summary["success_rate"] >= scfg.success
+            and summary["collision_rate"] <= scfg.max_collision
+        )
+        score = (float(meets), summary["success_rate"], -summary["collision_rate"])
+        if score > run.best_score:
+            run.best, run.best_score = theta, score
+        return figures, meets and steps >= scfg.min_env_steps
+
     def _finish(
         self, run: _StageRun, scfg: StageConfig, eval_fn: Callable, eval_params: object
     ) -> tuple[dict, tuple]:
-        """Held-out figures, the stage's policy, curve, summary and checkpoint."""
+        """Held-out figures, the stage's policy (the best held-out check's), curve, summary and
+        checkpoint."""
         cfg = self.config
         folder = self.folder / run.stage
         t0 = time.perf_counter()
-        theta = (run.ts.nets, run.ts.stats)
+        theta = run.best if run.best is not None else (run.ts.nets, run.ts.stats)
         final = summarise(eval_params, jax.device_get(eval_fn(theta, eval_params)))
         run.wall += time.perf_counter() - t0
         summary = {
@@ -215,8 +230,8 @@ class Curriculum:
             "held_out": final,
         }
         info = {"stage": run.stage, "site": cfg.site or "casestudy", "held_out": final}
-        save_policy(folder / "policy", run.ts.nets, run.ts.stats, info)
-        save_policy(self.folder / "policy", run.ts.nets, run.ts.stats, info)
+        save_policy(folder / "policy", *theta, info)
+        save_policy(self.folder / "policy", *theta, info)
         learning_curve(folder / "curve.png", run.stage, run.history, run.evals)
         atomic_write(folder / "summary.json", json.dumps(summary, indent=2) + "\n")
         run.results = dict(run.results) | {run.stage: summary}
@@ -267,6 +282,8 @@ class Curriculum:
     def _save(self, run: _StageRun, finished: bool) -> None:
         extra = {f"history/{k}": np.asarray(v, np.float64) for k, v in run.history.items()}
         extra |= {f"evals/{k}": np.asarray(v, np.float64) for k, v in run.evals.items()}
+        best = run.best if run.best is not None else (run.ts.nets, run.ts.stats)
+        extra |= {f"best/{i}": np.asarray(x) for i, x in enumerate(jax.tree_util.tree_leaves(best))}
         meta = {
             "fingerprint": self.config.fingerprint(),
             "stages": self.stages,
@@ -276,6 +293,7 @@ class Curriculum:
             "bc_steps": run.bc_steps,
             "finished": finished,
             "results": run.results,
+            "best_score": list(run.best_score),
         }
         checkpoint.save(self.folder / "checkpoint.npz", run.ts, meta, extra)
 
@@ -296,7 +314,15 @@ class Curriculum:
         ts: TrainState = checkpoint.restore(path, template, arrays)
         ts = jax.tree_util.tree_map(jnp.asarray, ts)
         extra = checkpoint.extras(arrays)
-        return {"meta": meta, "ts": ts, "extra": extra, "carry": (ts.nets, ts.stats)}
+        structure = jax.tree_util.tree_structure((ts.nets, ts.stats))
+        n_leaves = structure.num_leaves
+        if any(f"best/{i}" not in extra for i in range(n_leaves)):
+            raise LiftpathError(f"{path}: checkpoint does not match this run: no best policy")
+        best = jax.tree_util.tree_unflatten(
+            structure, [jnp.asarray(extra[f"best/{i}"]) for i in range(n_leaves)]
+        )
+        carry = best if meta["finished"] else (ts.nets, ts.stats)
+        return {"meta": meta, "ts": ts, "extra": extra, "best": best, "carry": carry}
 
 
 @functools.lru_cache(maxsize=16)
@@ -329,6 +355,9 @@ class _StageRun:
     passed: bool = False
     history: dict = field(default_factory=lambda: {k: [] for k in HISTORY_KEYS})
     evals: dict = field(default_factory=lambda: {k: [] for k in EVAL_KEYS})
+    best: tuple | None = None
+    """(nets, stats) of the best held-out check so far: what the stage hands on"""
+    best_score: tuple = (-1.0,)
 
 
 def _num(x: float | None) -> float:
