@@ -63,6 +63,16 @@ def prior_constants(cranes: object) -> dict:
     }
 
 
+def _wrap_once(angle: chex.Array) -> chex.Array:
+    """An angle in [-2π, 2π] wrapped to [-π, π) by one turn at most.
+
+    Equal to ``liftpath.crane.kinematics.wrap_angle`` on that range; written without a modulo
+    (and ``detour`` without a select between booleans) so that the policy exports to ONNX.
+    """
+    turn = 2.0 * jnp.pi
+    return jnp.where(angle >= jnp.pi, angle - turn, jnp.where(angle < -jnp.pi, angle + turn, angle))
+
+
 def detour(c: dict, obs: chex.Array) -> chex.Array:
     """The slew error (rad) the operator should follow: the long way round when the short way
     sweeps through the other crane and the long way does not.
@@ -71,8 +81,6 @@ def detour(c: dict, obs: chex.Array) -> chex.Array:
     load must not sweep the other crane's jib. Both are read from the observation: the other
     crane's mast offset (entries 26, 27), slew (17, 18) and trolley (19).
     """
-    from liftpath.crane.kinematics import wrap_angle
-
     phi = jnp.arctan2(obs[..., 0], obs[..., 1])
     e = obs[..., 7] * jnp.pi
     a, b = obs[..., 26] * 100.0, obs[..., 27] * 100.0  # SITE_SCALE
@@ -93,8 +101,8 @@ def detour(c: dict, obs: chex.Array) -> chex.Array:
     upper = c["upper"][..., None] > 0.5
     lower_rule = is_hook & (dist <= c["jib_length"][..., None] + DETOUR_MARGIN_M)
     upper_rule = (~is_hook & loaded & (near_load < 8.0)) | (is_hook & (near_load < 6.0))
-    relevant = jnp.where(upper, upper_rule, lower_rule) & (obs[..., 16:17] > 0.5)
-    delta = wrap_angle(jnp.arctan2(py, px) - phi[..., None])
+    relevant = ((upper & upper_rule) | (~upper & lower_rule)) & (obs[..., 16:17] > 0.5)
+    delta = _wrap_once(jnp.arctan2(py, px) - phi[..., None])
     margin = jnp.arctan2(DETOUR_MARGIN_M, jnp.maximum(dist, 1.0))
     ahead = jnp.sign(delta) == jnp.sign(e)[..., None]
     short = jnp.any(relevant & ahead & (jnp.abs(delta) < jnp.abs(e)[..., None] + margin), -1)
