@@ -130,13 +130,17 @@ def scripted_prior(c: dict, obs: chex.Array) -> chex.Array:
     c = jax.tree_util.tree_map(jax.lax.stop_gradient, c)
     scale = jnp.stack([jnp.full_like(c["r_max"], jnp.pi), c["r_max"], c["h_max"]], -1)
     error = obs[..., 7:10] * scale
-    error = error.at[..., 0].set(detour(c, obs))
+    error = jnp.concatenate([detour(c, obs)[..., None], error[..., 1:]], -1)
     depth = obs[..., 3] * c["h_max"]
     over = (jnp.abs(error[..., 0]) < PLAN_TOLERANCE[0]) & (
         jnp.abs(error[..., 1]) < PLAN_TOLERANCE[1]
     )
     high = depth <= c["h_min"] + 0.5
-    hoist = jnp.where(over, error[..., 2], c["h_min"] - depth)
+    # (h_min / h_max - obs) * h_max rather than h_min - obs * h_max: exactly 0 at travel height,
+    # where the braking profile's square root would magnify any rounding, and the same bits under
+    # XLA (which fuses a * b + c into one FMA) and under onnxruntime (which does not)
+    rise = (c["h_min"] / c["h_max"] - obs[..., 3]) * c["h_max"]
+    hoist = jnp.where(over, error[..., 2], rise)
     plan = jnp.where((high | over)[..., None], error[..., :2], 0.0)
     wanted = jnp.concatenate([plan, hoist[..., None]], -1)
     speed = jnp.minimum(c["v_max"], jnp.sqrt(2.0 * c["a_max"] * jnp.abs(wanted)) * 0.8)
