@@ -40,6 +40,7 @@ app.command("plan")(plan_command)
 app.command("benchmark")(benchmark_command)
 app.command("train")(learn_commands.train_command)
 app.command("evaluate")(learn_commands.evaluate_command)
+app.command("export-onnx")(learn_commands.export_onnx_command)
 console = Console(width=max(Console().width, 120))
 
 SiteArg = Annotated[

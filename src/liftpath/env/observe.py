@@ -38,6 +38,18 @@ from liftpath.geometry.kernels import distance_components
 
 OBS_SIZE = 28
 SITE_SCALE = 100.0
+OBS_LAYOUT = "liftpath-obs/1"
+"""the name of the layout above, written into exported policies; a change of layout renames it"""
+OBS_ENTRIES = (
+    *("sin_slew", "cos_slew", "trolley", "hook_depth"),
+    *("slew_speed", "trolley_speed", "hoist_speed"),
+    *("slew_error", "trolley_error", "hook_error", "loaded", "done"),
+    *("external_clearance", "obstacle_along", "obstacle_across", "obstacle_up"),
+    *("other_present", "other_sin_slew", "other_cos_slew", "other_trolley", "other_hook_depth"),
+    *("other_slew_error", "other_trolley_error", "other_hook_error", "other_loaded"),
+    *("internal_clearance", "other_mast_along", "other_mast_across"),
+)
+"""short names of the entries, in order"""
 
 
 STEP = 0.01

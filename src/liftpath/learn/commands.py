@@ -157,6 +157,26 @@ def evaluate_command(
     Console().print(table)
 
 
+def export_onnx_command(
+    policy: Annotated[
+        str, typer.Option("--policy", help="policy folder (liftpath train), or 'bundled'")
+    ] = "bundled",
+    out: Annotated[Path, typer.Option("-o", "--out", help="folder for the ONNX files")] = Path(
+        "onnx"
+    ),
+) -> None:
+    """Export a policy to ONNX: TowerCrane1.onnx, TowerCrane2.onnx and the sidecar onnx.json."""
+    from liftpath.learn.export import SIDECAR, export_onnx
+
+    sidecar = export_onnx(policy, out)
+    files = ", ".join(str(out / f) for f in (*sidecar["files"].values(), SIDECAR))
+    check = sidecar["check"]
+    typer.echo(
+        f"wrote {files} from {policy}; onnxruntime matches JAX within "
+        f"{check['max_abs_diff']:.1e} on {check['observations']:,} observations"
+    )
+
+
 def _pct(x: float) -> str:
     return f"{x:.1%}"
 
