@@ -226,8 +226,8 @@ def clearance_command(
 def demo(
     out: Annotated[Path, typer.Option("-o", "--out", help="output folder")] = Path("out"),
 ) -> None:
-    """The main job: the case-study site, both lifts planned with the bundled policies, the plan,
-    its report and the 3D viewer file, and a short summary."""
+    """The main job: the case-study site, both lifts planned with the bundled policies (their
+    ONNX models on onnxruntime), the plan, its report and the 3D viewer file, and a summary."""
     from liftpath.liftplan import save_plan
     from liftpath.plan.commands import run_method
     from liftpath.plan.lift import PlanConfig
@@ -259,7 +259,8 @@ def demo(
     )
     m = result.plan.metrics
     console.print(
-        f"planned both lifts with the bundled policies (TowerCrane1, TowerCrane2): "
+        "planned both lifts with the bundled policies (TowerCrane1.onnx, TowerCrane2.onnx on "
+        f"onnxruntime): "
         f"{'both lifts done' if result.ok else 'FAILED: ' + result.reason}",
         highlight=False,
     )

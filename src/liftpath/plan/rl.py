@@ -3,11 +3,12 @@
 A policy is a callable ``policy(obs) -> action``: observations (n_cranes, 28) as the environment
 gives them (``liftpath.env.observe``), actions (n_cranes, 3) in [-1, 1]. ``load_policy`` finds one:
 
+- a folder written by ``liftpath export-onnx``: one ONNX model per crane (``TowerCrane1.onnx``,
+  ``TowerCrane2.onnx``) and the sidecar ``onnx.json`` (``liftpath-onnx/1``), run by onnxruntime;
 - a policy folder written by ``liftpath train`` (``policy.npz`` and ``policy.json``,
-  ``liftpath-policy/1``), run with JAX;
-- a folder with one ONNX file per crane (``TowerCrane1.onnx``, ``TowerCrane2.onnx``; needs
-  ``onnxruntime``);
-- ``bundled``: the case-study policies shipped with liftpath (``liftpath/policies``);
+  ``liftpath-policy/1``) without ONNX models, run with JAX;
+- ``bundled``: the case-study policies shipped with liftpath (``liftpath/policies``), their ONNX
+  models run by onnxruntime;
 - ``scripted``: the scripted operator of ``liftpath.env.scripted`` (raise, travel, lower). It is
   NOT a learned policy; plans and tables label it ``scripted``.
 
@@ -61,25 +62,65 @@ class ScriptedOperator:
 
 
 class OnnxPolicy:
-    """One ONNX network per crane; each maps its crane's observation (1, 28) to (1, 3)."""
+    """A folder written by ``liftpath export-onnx``: one ONNX model per crane, run by
+    onnxruntime, each mapping its crane's observations (batch, 28) to actions (batch, 3).
+
+    The sidecar must declare liftpath's observation layout and size, and each model's input must
+    be (batch, 28) float32; anything else is a LiftpathError naming the problem.
+    """
 
     label = "rl"
 
-    def __init__(self, files: list[Path]) -> None:
-        try:
-            import onnxruntime as ort
-        except ImportError:
-            raise LiftpathError(
-                "--policy: running ONNX policies needs onnxruntime (pip install onnxruntime)"
-            ) from None
-        self.sessions = [ort.InferenceSession(str(f)) for f in files]
+    def __init__(self, folder: Path, n_cranes: int) -> None:
+        import onnxruntime as ort
+        from onnxruntime.capi import onnxruntime_pybind11_state as ort_errors
+
+        from liftpath.env.observe import OBS_SIZE
+        from liftpath.learn.export import read_sidecar
+        from liftpath.learn.policy import CRANE_NAMES
+
+        self.meta = read_sidecar(folder, n_cranes)
+        options = ort.SessionOptions()
+        options.intra_op_num_threads = options.inter_op_num_threads = 1  # 28 inputs: no threads
+        self.sessions = []
+        for name in CRANE_NAMES[:n_cranes]:
+            path = folder / f"{name}.onnx"
+            if not path.is_file():
+                raise LiftpathError(f"{path}: missing (the sidecar lists {name})")
+            try:
+                session = ort.InferenceSession(str(path), options, ["CPUExecutionProvider"])
+            except (
+                ort_errors.Fail,
+                ort_errors.InvalidArgument,
+                ort_errors.InvalidGraph,
+                ort_errors.InvalidProtobuf,
+                ort_errors.NotImplemented,
+            ) as e:
+                first = (str(e).strip().splitlines() or [type(e).__name__])[0]
+                raise LiftpathError(f"{path}: not a model onnxruntime can load ({first})") from None
+            _check_signature(path, session, OBS_SIZE)
+            self.sessions.append((session, session.get_inputs()[0].name))
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        out = []
-        for k, s in enumerate(self.sessions):
-            name = s.get_inputs()[0].name
-            out.append(np.asarray(s.run(None, {name: obs[k : k + 1].astype(np.float32)})[0])[0])
-        return np.clip(np.stack(out), -1.0, 1.0)
+        obs = np.asarray(obs, np.float32)
+        out = [s.run(None, {name: obs[k : k + 1]})[0] for k, (s, name) in enumerate(self.sessions)]
+        return np.clip(np.concatenate(out), -1.0, 1.0)
+
+
+def _check_signature(path: Path, session: object, obs_size: int) -> None:
+    """One float32 input (batch, obs_size) and one output (batch, 3), or a LiftpathError."""
+    ins, outs = session.get_inputs(), session.get_outputs()
+    shapes = [x.shape for x in (*ins, *outs)]
+    wanted = f"one float32 input (batch, {obs_size}) and one output (batch, 3)"
+    if len(ins) != 1 or len(outs) != 1:
+        raise LiftpathError(f"{path}: {len(ins)} inputs and {len(outs)} outputs, expected {wanted}")
+    if len(shapes[0]) != 2 or shapes[0][1] != obs_size or ins[0].type != "tensor(float)":
+        raise LiftpathError(
+            f"{path}: input {ins[0].name!r} is {ins[0].type} of shape {shapes[0]}, expected "
+            f"{wanted}: the model does not take liftpath's observations"
+        )
+    if len(shapes[1]) != 2 or shapes[1][1] != 3:
+        raise LiftpathError(f"{path}: output of shape {shapes[1]}, expected {wanted}")
 
 
 class TrainedPolicy:
@@ -99,20 +140,26 @@ class TrainedPolicy:
 
 
 def load_policy(spec: str | Path, n_cranes: int) -> Policy:
-    """A policy from a folder, ``bundled`` or ``scripted``; LiftpathError if there is none."""
+    """A policy from a folder, ``bundled`` or ``scripted``; LiftpathError if there is none.
+
+    ``bundled`` and a folder with ONNX models run through onnxruntime; a ``liftpath train``
+    folder (``policy.npz``) without them runs through JAX.
+    """
+    from liftpath.learn.export import SIDECAR
+
     if str(spec) == "scripted":
         return ScriptedOperator()
     folder = BUNDLED if str(spec) == "bundled" else Path(spec)
+    files = [folder / f"TowerCrane{k + 1}.onnx" for k in range(n_cranes)]
+    if str(spec) == "bundled" or (folder / SIDECAR).is_file() or any(f.is_file() for f in files):
+        return OnnxPolicy(folder, n_cranes)
     if (folder / "policy.npz").is_file():
         return TrainedPolicy(folder)
-    files = [folder / f"TowerCrane{k + 1}.onnx" for k in range(n_cranes)]
-    if not folder.is_dir() or not all(f.is_file() for f in files):
-        where = "liftpath ships no trained policy yet" if str(spec) == "bundled" else str(folder)
-        raise LiftpathError(
-            f"--policy {spec}: no trained policy available ({where}; expected "
-            f"{', '.join(f.name for f in files)}); use --policy scripted for the scripted operator"
-        )
-    return OnnxPolicy(files)
+    raise LiftpathError(
+        f"--policy {spec}: no trained policy available ({folder}; expected "
+        f"{', '.join(f.name for f in files)} and {SIDECAR}, or policy.npz); use --policy "
+        "scripted for the scripted operator"
+    )
 
 
 def rollout_plan(
