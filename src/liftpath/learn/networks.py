@@ -259,7 +259,7 @@ def clearing_radius(c: dict, obs: chex.Array, slew: chex.Array, under: chex.Arra
     lo = jnp.max(jnp.where(close & outside, dist + reach, -CLEAR), -1)
     hi = jnp.min(jnp.where(close & ~outside, dist - reach, CLEAR), -1)
     kept = jnp.where(lo <= hi, jnp.clip(target, lo, hi), target)
-    return kept - r
+    return obs[..., 8] * c["r_max"] + (kept - target)  # the plain error where nothing is close
 
 
 def gate(c: dict, obs: chex.Array) -> chex.Array:
@@ -292,7 +292,11 @@ def scripted_prior(c: dict, obs: chex.Array) -> chex.Array:
         jnp.abs(error[..., 1]) < PLAN_TOLERANCE[1]
     )
     at_travel = jnp.abs(depth - travel) <= 0.5
-    hoist = jnp.where(over, error[..., 2], travel - depth)
+    # (travel / h_max - obs) * h_max rather than travel - obs * h_max: exactly 0 at travel height,
+    # where the braking profile's square root would magnify any rounding, and the same bits under
+    # XLA (which fuses a * b + c into one FMA) and under onnxruntime (which does not)
+    rise = (travel / c["h_max"] - obs[..., 3]) * c["h_max"]
+    hoist = jnp.where(over, error[..., 2], rise)
     plan = jnp.where((at_travel | over)[..., None], error[..., :2], 0.0)
     wanted = jnp.concatenate([plan, hoist[..., None]], -1)
     speed = jnp.minimum(c["v_max"], jnp.sqrt(2.0 * c["a_max"] * jnp.abs(wanted)) * 0.8)
