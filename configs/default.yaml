@@ -30,6 +30,10 @@ ppo:
   residual: true
   share_params: false
 stages:
-  c1: {success: 0.99, max_collision: 0.0, max_env_steps: 4000000}
-  c2: {success: 0.98, max_collision: 0.02, max_env_steps: 8000000}
-  c3: {success: 0.95, max_collision: 0.05, max_env_steps: 6000000}
+  # every stage trains at least min_env_steps, then ends on its criterion; it hands on the best
+  # policy its held-out checks saw (the first check is of the policy it starts from)
+  c1: {success: 0.99, max_collision: 0.0, min_env_steps: 300000, max_env_steps: 2000000}
+  c2: {success: 0.98, max_collision: 0.02, min_env_steps: 1000000, max_env_steps: 4000000,
+       ppo: {lr: 0.00005}}
+  c3: {success: 0.95, max_collision: 0.05, min_env_steps: 500000, max_env_steps: 3000000,
+       ppo: {lr: 0.00005}}

@@ -39,9 +39,23 @@ class StageConfig:
 
 
 DEFAULT_STAGES = {
-    "c1": StageConfig(success=0.99, max_collision=0.0, max_env_steps=4_000_000),
-    "c2": StageConfig(success=0.98, max_collision=0.02, max_env_steps=8_000_000),
-    "c3": StageConfig(success=0.95, max_collision=0.05, max_env_steps=6_000_000),
+    "c1": StageConfig(
+        success=0.99, max_collision=0.0, min_env_steps=300_000, max_env_steps=2_000_000
+    ),
+    "c2": StageConfig(
+        success=0.98,
+        max_collision=0.02,
+        min_env_steps=1_000_000,
+        max_env_steps=4_000_000,
+        ppo={"lr": 5e-5},
+    ),
+    "c3": StageConfig(
+        success=0.95,
+        max_collision=0.05,
+        min_env_steps=500_000,
+        max_env_steps=3_000_000,
+        ppo={"lr": 5e-5},
+    ),
 }
 """the issue's targets: C1 99 % without collisions, C2 98 %, C3 95 %"""
 

@@ -74,7 +74,7 @@ COUNTER_JIB_MARGIN_M = 3.0
 JIB_POINTS = jnp.linspace(0.1, 1.0, 10)
 """where along the other crane's jib the detour rule looks (fractions of its length)"""
 COUNTER_JIB_POINTS = jnp.array([1 / 3, 2 / 3, 1.0])
-LOADED_REACH_M = 8.0
+LOADED_REACH_M = 9.0
 """distance [m] within which a structure point is in the way of a module at its height"""
 ROPE_REACH_M = 4.5
 """distance [m] within which a structure point is in the way of a hoist rope or hook block"""
@@ -234,6 +234,8 @@ def travel_depth(c: dict, obs: chex.Array) -> chex.Array:
     return jnp.where(low, jnp.minimum(c["under_depth"], target_depth), c["h_min"])
 
 
+FINAL_GAIN = 1.0
+"""[1/s] speed per unit of error of the operator's final approach (within centimetres)"""
 PASSING_WINDOW = 0.35
 """slew angle [rad] ahead within which the upper crane keeps its trolley clear of the other crane"""
 
@@ -299,7 +301,10 @@ def scripted_prior(c: dict, obs: chex.Array) -> chex.Array:
     hoist = jnp.where(over, error[..., 2], rise)
     plan = jnp.where((at_travel | over)[..., None], error[..., :2], 0.0)
     wanted = jnp.concatenate([plan, hoist[..., None]], -1)
-    speed = jnp.minimum(c["v_max"], jnp.sqrt(2.0 * c["a_max"] * jnp.abs(wanted)) * 0.8)
+    # braking (at most sqrt(2 a |error|)), and in the last centimetres proportional to the error,
+    # so the action is Lipschitz in the observation (rounding is not magnified)
+    braking = jnp.sqrt(2.0 * c["a_max"] * jnp.abs(wanted)) * 0.8
+    speed = jnp.minimum(c["v_max"], jnp.minimum(braking, FINAL_GAIN * jnp.abs(wanted)))
     action = jnp.clip(jnp.sign(wanted) * speed / c["v_max"], -1.0, 1.0)
     return action * (1.0 - obs[..., 11:12])  # a crane that has set its module down stays
 
