@@ -202,9 +202,9 @@ def detour(c: dict, obs: chex.Array, under: chex.Array | None = None) -> chex.Ar
 def travel_depth(c: dict, obs: chex.Array) -> chex.Array:
     """(...,) the hook depth [m] to travel at: the highest, except for the upper crane carrying
     a module where the other crane's jib or mast is within ``LOADED_REACH_M`` of where the hook
-    is or where it is within ``APPROACH_M`` of, or where neither way round is clear high: there the module travels with its hook block
-    under the other jib, so that only the rope has to pass it (at most the target's depth), unless
-    an obstacle lies within 1.5 m underneath."""
+    is, or of where it goes once within ``APPROACH_M`` of it, or where neither way round is clear
+    high. There the module travels with its hook block under the other jib, so that only the rope
+    has to pass it (at most the target's depth), unless an obstacle lies within 1.5 m underneath."""
     px, py = _other_crane_points(c, obs)
     phi = jnp.arctan2(obs[..., 0], obs[..., 1])
     r = obs[..., 2] * c["r_max"]
