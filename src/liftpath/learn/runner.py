@@ -185,9 +185,10 @@ class Curriculum:
     def _check(
         self, run: _StageRun, scfg: StageConfig, eval_fn: Callable, eval_params: object, steps: int
     ) -> tuple[dict, bool]:
-        """One held-out success check: its figures, whether the stage's criterion is met, and
-        the policy kept if it is the best so far (criterion met, then success, then fewer
-        collisions; the earlier policy on a tie)."""
+        """One held-out success check: its figures, whether the stage may end (it has trained
+        ``min_env_steps`` and the best policy so far meets the criterion), and the policy kept
+        if it is the best so far (criterion met, then success, then fewer collisions; the earlier
+        policy on a tie)."""
         theta = (run.ts.nets, run.ts.stats)
         summary = summarise(eval_params, jax.device_get(eval_fn(theta, eval_params)))
         figures = {
@@ -206,7 +207,7 @@ class Curriculum:
         score = (float(meets), summary["success_rate"], -summary["collision_rate"])
         if score > run.best_score:
             run.best, run.best_score = theta, score
-        return figures, meets and steps >= scfg.min_env_steps
+        return figures, run.best_score[0] == 1.0 and steps >= scfg.min_env_steps
 
     def _finish(
         self, run: _StageRun, scfg: StageConfig, eval_fn: Callable, eval_params: object
