@@ -11,9 +11,10 @@ axis of size ``n_nets`` on every leaf: 2 for independent cranes (TowerCrane1, To
 the cranes share parameters.
 
 **Residual on the scripted operator** (``prior``, the default in the curriculum): the mean is
-the action of the scripted three-phase operator (``liftpath.env.scripted``, plus a detour rule
-for the other crane, see ``detour``) computed from the observation alone and the crane's limits,
-which the parameters carry under ``"prior"`` (one row per crane, never trained), plus the actor's
+the action of the scripted three-phase operator (``liftpath.env.scripted``, plus its rules for
+the other crane: ``detour``, ``travel_depth``, ``clearing_radius``) computed from the observation
+alone and the crane's limits, which the parameters carry under ``"prior"`` (one row per crane,
+never trained), plus the actor's
 output times a gate that fades it (and the exploration noise) out within ``GATE_M`` of the target,
 so the final approach stays the operator's exact docking. The actor's last layer starts near zero,
 so an untrained policy lifts like the operator and PPO learns the corrections (residual policy
@@ -42,7 +43,7 @@ set-down points)"""
 NOISE_FLOOR = 0.05
 """fraction of the exploration noise kept over the target"""
 DETOUR_MARGIN_M = 3.5
-"""margin [m] of the detour rule around the other crane's hook and jib"""
+"""margin [m] the lower crane's jib end keeps from the other crane's rope and mast"""
 
 
 def prior_constants(cranes: object) -> dict:
