@@ -347,17 +347,27 @@ def capped_clearance(
     if tables.upper.shape[-1]:
         ids = tables.upper[rows, sector]
         checks.append((UPPER_PARTS, ids, tables.obstacles[ids]))
-    # dynamic: the modules on their trucks or set down, and the crane's own mast (the other
-    # cranes' masts are in the internal check)
-    rest = box_components(resting)  # (n, 8)
-    rest_ids = jnp.broadcast_to((-2 - jnp.arange(n)).astype(jnp.int32), (n, n))
-    here = jnp.broadcast_to(resting_here, (n, n))
-    module_check = (jnp.broadcast_to(rest, (n, n, 8)), here)
-    checks.append((HANGING_PARTS, rest_ids, *module_check))
-    own_mast = (jnp.full((n, 1), -1, jnp.int32), parts[:, MAST, None], jnp.ones((n, 1), bool))
-    checks.append((HANGING_PARTS, *own_mast))
+    # dynamic: the modules on their trucks or set down, and the crane's own mast
+    rest = jnp.concatenate([box_components(resting), parts[:, MAST]], 0)  # (2n, 8)
+    rest_ids = jnp.concatenate([-2 - jnp.arange(n), jnp.full((n,), -1)]).astype(jnp.int32)
+    here = jnp.concatenate([jnp.broadcast_to(resting_here, (n, n)), jnp.eye(n, dtype=bool)], -1)
+    checks.append(
+        (
+            HANGING_PARTS,
+            jnp.broadcast_to(rest_ids, (n, 2 * n)),
+            jnp.broadcast_to(rest, (n, 2 * n, 8)),
+            here,
+        )
+    )
     if plan.upper_meets_modules:
-        checks.append((UPPER_PARTS, rest_ids, *module_check))
+        checks.append(
+            (
+                UPPER_PARTS,
+                jnp.broadcast_to(rest_ids[:n], (n, n)),
+                jnp.broadcast_to(rest[:n], (n, n, 8)),
+                here[:, :n],
+            )
+        )
 
     # SLOTS: one per (check, part), each with its least distance and that obstacle's column
     least, cols, slot_part, slot_check = [], [], [], []
