@@ -1,6 +1,6 @@
 """The dual-crane environment (functional JAX MDP) and its Gymnasium and PettingZoo wrappers."""
 
-from liftpath.env.core import DualCraneEnv, make, make_env, safe_tasks
+from liftpath.env.core import DualCraneEnv, make, make_env, safe_tasks, slew_reachable
 from liftpath.env.observe import OBS_SIZE
 from liftpath.env.reward import TERMS, RewardConfig
 from liftpath.env.sites import random_site, random_sites
@@ -33,4 +33,5 @@ __all__ = [
     "random_site",
     "random_sites",
     "safe_tasks",
+    "slew_reachable",
 ]
