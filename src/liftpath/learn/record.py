@@ -1,0 +1,424 @@
+"""Recording demonstrations (``liftpath-demos/1``) from three sources.
+
+- ``scripted``: the scripted operator (``liftpath.env.scripted``);
+- ``policy``: a trained policy's deterministic action (a policy folder, or ``bundled``);
+- ``planner``: a classical planner (``astar`` by default) plans each random lift; the plan's
+  q(t) is then driven through the environment by a tracking controller, so that every recorded
+  observation is the environment's and every action is what was executed (see ``track_plan``).
+
+Scripted and policy episodes run in one jitted, vmapped rollout. With ``noise`` > 0 the executed
+action is the demonstrator's plus Gaussian noise of that standard deviation (clipped to [-1, 1])
+while the recorded label stays the demonstrator's clean action (noise injection, Laskey et al.
+2017, "DART"): the dataset then also shows how to recover from small mistakes, which is what a
+cloned policy needs. Only successful episodes are kept unless ``keep_failed``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+from collections.abc import Callable
+
+import chex
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from liftpath.env.core import DualCraneEnv, _initial_state, make
+from liftpath.env.types import EnvParams, unpack_task
+from liftpath.errors import LiftpathError
+from liftpath.learn.demos import Demos, make_demos
+from liftpath.learn.evaluate import Policy, network_policy, scripted_policy
+
+Progress = Callable[[int], None]
+"""called with the number of episodes just finished"""
+BATCH = 128
+"""episodes per jitted rollout"""
+
+
+# ROLLOUTS OF A POLICY OR THE SCRIPTED OPERATOR
+
+
+@functools.lru_cache(maxsize=8)
+def _recorder(env: DualCraneEnv, policy: Policy, n_episodes: int, length: int) -> Callable:
+    """A jitted ``run(theta, params, first_task, noise, key)`` -> per-step arrays (T, E, ...)."""
+    n = env.n_cranes
+    step = jax.vmap(env.step_no_reset, in_axes=(0, 0, None))
+
+    def run(
+        theta: object, params: EnvParams, first: chex.Array, noise: chex.Array, key: chex.PRNGKey
+    ) -> dict:
+        tasks = (first + jnp.arange(n_episodes)) % params.task_table.shape[0]
+        state = jax.vmap(lambda i: _initial_state(params, i))(tasks)
+        obs = params.tasks.start_obs[tasks]
+        active = jax.vmap(lambda r: unpack_task(r, n).active)(state.task_row)
+
+        def body(carry: tuple, k: chex.PRNGKey) -> tuple:
+            state, obs, over, success = carry
+            label = policy(theta, obs, state)
+            executed = jnp.clip(label + noise * jax.random.normal(k, label.shape), -1.0, 1.0)
+            obs2, state2, reward, term, trunc, info = step(state, executed, params)
+            working = active & ~state.done & ~over[:, None]
+            row = {"obs": obs, "action": label, "working": working, "reward": reward}
+            success = success | (~over & info["success"])
+            keep = ~over
+            state = jax.tree_util.tree_map(
+                lambda a, b: jnp.where(keep.reshape((-1,) + (1,) * (a.ndim - 1)), b, a),
+                state,
+                state2,
+            )
+            obs = jnp.where(keep[:, None, None], obs2, obs)
+            return (state, obs, over | term | trunc, success), row
+
+        zeros = jnp.zeros((n_episodes,), bool)
+        (_, _, _, success), rows = jax.lax.scan(
+            body, (state, obs, zeros, zeros), jax.random.split(key, length)
+        )
+        return rows | {"success": success}
+
+    return jax.jit(run)
+
+
+def _rows_of(rows: dict, keep: np.ndarray, first_episode: int) -> dict[str, np.ndarray]:
+    """Rows of the kept episodes from per-step arrays (T, E, n, ...): by episode, crane, time."""
+    out = {k: [] for k in ("obs", "action", "crane", "episode", "done", "reward")}
+    working = np.asarray(rows["working"])
+    episode = first_episode
+    for e in np.flatnonzero(keep):
+        for k in range(working.shape[2]):
+            t = np.flatnonzero(working[:, e, k])
+            if not t.size:
+                continue
+            out["obs"].append(np.asarray(rows["obs"])[t, e, k])
+            out["action"].append(np.asarray(rows["action"])[t, e, k])
+            out["reward"].append(np.asarray(rows["reward"])[t, e, k])
+            out["crane"].append(np.full(t.size, k, np.int8))
+            out["episode"].append(np.full(t.size, episode, np.int32))
+            out["done"].append(np.arange(t.size) == t.size - 1)
+        episode += 1
+    return out
+
+
+def _concat(parts: list[dict]) -> dict[str, np.ndarray]:
+    shapes = {"obs": (0, 28), "action": (0, 3)}
+    return {
+        k: np.concatenate([a for p in parts for a in p[k]])
+        if any(p[k] for p in parts)
+        else np.zeros(shapes.get(k, (0,)))
+        for k in ("obs", "action", "crane", "episode", "done", "reward")
+    }
+
+
+def record_rollouts(
+    env: DualCraneEnv,
+    params: EnvParams,
+    policy: Policy,
+    theta: object,
+    episodes: int,
+    noise: float = 0.0,
+    seed: int = 0,
+    keep_failed: bool = False,
+    progress: Progress | None = None,
+) -> tuple[dict[str, np.ndarray], dict]:
+    """Run ``episodes`` episodes (task i for episode i); the rows and what the run did."""
+    length = int(params.max_steps)
+    key = jax.random.PRNGKey(seed)
+    parts, kept, successes = [], 0, 0
+    for first in range(0, episodes, BATCH):
+        size = min(BATCH, episodes - first)
+        run = _recorder(env, policy, size, length)
+        key, k = jax.random.split(key)
+        rows = jax.device_get(run(theta, params, jnp.int32(first), jnp.float32(noise), k))
+        success = np.asarray(rows["success"])
+        keep = np.ones_like(success) if keep_failed else success
+        parts.append(_rows_of(rows, keep, kept))
+        kept += int(keep.sum())
+        successes += int(success.sum())
+        if progress is not None:
+            progress(size)
+    return _concat(parts), {"attempted": episodes, "success_rate": successes / max(episodes, 1)}
+
+
+def record(
+    source: str,
+    stage: str,
+    episodes: int,
+    site: str | None = None,
+    policy: str | None = None,
+    noise: float = 0.0,
+    seed: int = 0,
+    max_steps: int = 500,
+    keep_failed: bool = False,
+    method: str = "astar",
+    budget_s: float = 5.0,
+    progress: Progress | None = None,
+) -> Demos:
+    """A dataset of ``episodes`` random lifts of ``stage`` from one source (see the module)."""
+    if episodes < 1:
+        raise LiftpathError(f"--episodes: must be at least 1, got {episodes}")
+    if not noise >= 0:
+        raise LiftpathError(f"--noise: must be 0 or more, got {noise}")
+    if source == "planner":
+        return record_planner(
+            stage, episodes, site, method, budget_s, seed, max_steps, keep_failed, progress
+        )
+    env, params = make(site=site, stage=stage, n_tasks=episodes, seed=seed, max_steps=max_steps)
+    if source == "scripted":
+        fn, theta, detail = scripted_policy, params, "liftpath.env.scripted"
+    elif source == "policy":
+        from liftpath.learn.policy import load_policy
+
+        if policy is None:
+            raise LiftpathError("--source policy needs --policy DIR|bundled")
+        nets, stats, _ = load_policy(policy)
+        fn, theta, detail = network_policy, (nets, stats), str(policy)
+    else:
+        raise LiftpathError(f"--source: unknown source {source!r} (scripted, policy or planner)")
+    rows, info = record_rollouts(
+        env, params, fn, theta, episodes, noise, seed, keep_failed, progress
+    )
+    meta = {
+        "site": site or "casestudy",
+        "stage": stage,
+        "source": source,
+        "source_detail": detail,
+        "noise": float(noise),
+        "seed": seed,
+        "max_steps": max_steps,
+        **info,
+    }
+    return make_demos(rows, meta)
+
+
+# PLANS OF THE CLASSICAL PLANNERS
+
+
+TRACK_GAIN = 0.5
+"""fraction of the position error to the plan that the tracking controller removes per step"""
+HOLD_S = 30.0
+"""[s] how far past its pick (release) time the plan's clock looks for the crane after an event"""
+MAX_LAG_S = 0.3
+"""[s] the plan's clock stops while any axis is further than this (at its top speed) from the
+plan: the crane then catches up on the plan's path instead of cutting a corner off it"""
+
+
+@dataclasses.dataclass
+class _PlanClock:
+    """One crane's plan as arrays on its own clock, and where the crane is on it."""
+
+    t: np.ndarray  # (T,) time stamps [s]
+    q: np.ndarray  # (T, 3) slew unwrapped [rad], trolley [m], hook depth [m]
+    v: np.ndarray  # (T, 3) velocities [rad/s, m/s, m/s]
+    t_pick: float
+    t_release: float
+    now: float = 0.0
+    picked: bool = False
+
+    def at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        q = np.array([np.interp(t, self.t, self.q[:, a]) for a in range(3)])
+        v = np.array([np.interp(t, self.t, self.v[:, a]) for a in range(3)])
+        return q, v
+
+    def nearest_after(self, t0: float, q: np.ndarray, scale: np.ndarray) -> float:
+        """The time at or after t0 (within HOLD_S) where the plan passes closest to q."""
+        window = (self.t >= t0) & (self.t <= t0 + HOLD_S)
+        if not window.any():
+            return t0
+        d = self.q[window] - q
+        d[:, 0] = (d[:, 0] + np.pi) % (2 * np.pi) - np.pi
+        return float(self.t[window][np.argmin(np.sum((d / scale) ** 2, -1))])
+
+
+def _clock(track: object, v_max: np.ndarray) -> _PlanClock:
+    q = np.asarray(track.q, float).copy()
+    q[:, 0] = np.unwrap(q[:, 0])
+    events = {e.kind: e.t for e in track.events}
+    return _PlanClock(
+        t=np.asarray(track.t, float),
+        q=q,
+        v=np.asarray(track.action, float) * v_max,
+        t_pick=float(events["pick"]),
+        t_release=float(events["release"]),
+    )
+
+
+def track_action(
+    clock: _PlanClock, q: np.ndarray, v: np.ndarray, v_max: np.ndarray, dt: float
+) -> np.ndarray:
+    """The command that follows the plan: its velocity at the end of the step (divided by the
+    crane's top speeds) plus a correction of ``TRACK_GAIN`` of the position error expected then."""
+    q_want, v_want = clock.at(clock.now + dt)
+    q_next = q + 0.5 * (v + v_want) * dt  # where the drives would be at the plan's velocity
+    error = q_want - q_next
+    error[0] = (error[0] + np.pi) % (2 * np.pi) - np.pi
+    command = v_want + 2.0 * TRACK_GAIN * error / dt
+    return np.clip(command / v_max, -1.0, 1.0)
+
+
+def _lag(clock: _PlanClock, q: np.ndarray, v_max: np.ndarray, dt: float) -> float:
+    """[s] how far the crane is from where the last command aimed (the plan one step on), at
+    top speed."""
+    q_plan, _ = clock.at(clock.now + dt)
+    error = q_plan - q
+    error[0] = (error[0] + np.pi) % (2 * np.pi) - np.pi
+    return float(np.max(np.abs(error) / v_max))
+
+
+def _advance(
+    clock: _PlanClock,
+    dt: float,
+    events: tuple[bool, bool, bool],
+    q: np.ndarray,
+    v_max: np.ndarray,
+    scale: np.ndarray,
+) -> None:
+    """Move the plan's clock by one step unless the crane lags (``MAX_LAG_S``), synchronised with
+    the environment's events (loaded, attached, released): a pick (release) that comes early jumps
+    the clock to where the plan leaves the pick (release) point closest to the crane; one that is
+    late holds the clock at the plan's pick (release) time."""
+    loaded, attached, released = events
+    if _lag(clock, q, v_max, dt) <= MAX_LAG_S:
+        clock.now += dt
+    clock.picked |= attached
+    if attached and clock.now < clock.t_pick:
+        clock.now = clock.nearest_after(clock.t_pick, q, scale)
+    elif released and clock.now < clock.t_release:
+        clock.now = clock.nearest_after(clock.t_release, q, scale)
+    if not clock.picked and clock.now >= clock.t_pick:
+        clock.now = clock.t_pick  # waiting for the hook to attach
+    elif loaded and not released and clock.now >= clock.t_release:
+        clock.now = clock.t_release  # waiting for the release
+
+
+def track_plan(
+    env: DualCraneEnv, params: EnvParams, task: int, plan: object, site: object
+) -> tuple[dict, bool]:
+    """Drive task ``task`` of the environment along a plan; (rows per step, success)."""
+    step = _jitted_step(env)
+    state = _initial_state(params, jnp.int32(task))
+    obs = params.tasks.start_obs[task]
+    t = unpack_task(state.task_row, env.n_cranes)
+    v_max = np.asarray(params.cranes.v_max, float)
+    scale = np.asarray(params.cranes.q_max, float) - np.asarray(params.cranes.q_min, float)
+    scale[:, 0] = np.pi
+    active = np.asarray(t.active)
+    ids = [c.id for c in site.cranes]
+    clocks = {k: _clock(plan.track(ids[k]), v_max[k]) for k in np.flatnonzero(active)}
+    dt = float(params.dt)
+    rows = []
+    success = False
+    for _ in range(int(params.max_steps)):
+        q, v = np.asarray(state.q, float), np.asarray(state.v, float)
+        done = np.asarray(state.done)
+        action = np.zeros((env.n_cranes, 3))
+        for k, clock in clocks.items():
+            if not done[k]:
+                action[k] = track_action(clock, q[k], v[k], v_max[k], dt)
+        working = active & ~done
+        obs2, state, reward, term, trunc, info = step(state, jnp.asarray(action), params)
+        rows.append({"obs": np.asarray(obs), "action": action, "working": working,
+                     "reward": np.asarray(reward)})  # fmt: skip
+        loaded = np.asarray(state.loaded)
+        for k, clock in clocks.items():
+            events = (bool(loaded[k]), bool(info["attached"][k]), bool(info["released"][k]))
+            _advance(clock, dt, events, np.asarray(state.q[k], float), v_max[k], scale[k])
+        obs = obs2
+        if bool(term) or bool(trunc):
+            success = bool(info["success"])
+            break
+    stacked = {k: np.stack([r[k] for r in rows])[:, None] for k in rows[0]}  # (T, 1, n, ...)
+    return stacked, success
+
+
+@functools.lru_cache(maxsize=4)
+def _jitted_step(env: DualCraneEnv) -> Callable:
+    return jax.jit(env.step_no_reset)
+
+
+def task_modules(site: object, pool: object, i: int) -> list[str | None]:
+    """The module each crane lifts in task i of a pool (None: no lift), found by its pick point."""
+    from liftpath.crane.kinematics import hook_point_for
+
+    out: list[str | None] = []
+    for k, crane in enumerate(site.cranes):
+        if not bool(pool.active[i, k]):
+            out.append(None)
+            continue
+        pick = np.asarray(pool.pick_hook[i, k], float)
+        place = np.asarray(pool.place_hook[i, k], float)
+        found = [
+            m.id
+            for m in site.modules
+            if m.crane == crane.id
+            and np.allclose(hook_point_for(crane, m, m.pick), pick, atol=1e-3)
+            and np.allclose(hook_point_for(crane, m, m.place), place, atol=1e-3)
+        ]
+        out.append(found[0] if found else None)
+    return out
+
+
+def planning_site(site: object, pool: object, i: int, stage: str) -> tuple[object, tuple]:
+    """The site as the planner sees task i: every crane on site starts at the task's start, C1
+    keeps only the lifting crane; and the modules to lift."""
+    modules = task_modules(site, pool, i)
+    starts = np.asarray(pool.start_q[i], float)
+    cranes = tuple(
+        dataclasses.replace(c, start=tuple(float(x) for x in starts[k]))
+        for k, c in enumerate(site.cranes)
+    )
+    lifting = tuple(m for m in modules if m is not None)
+    if stage == "c1":
+        k = next(j for j, m in enumerate(modules) if m is not None)
+        cranes = (cranes[k],)
+    kept = tuple(m for m in site.modules if any(m.crane == c.id for c in cranes))
+    return dataclasses.replace(site, cranes=cranes, modules=kept, current_lifts=lifting), lifting
+
+
+def record_planner(
+    stage: str,
+    episodes: int,
+    site_file: str | None,
+    method: str = "astar",
+    budget_s: float = 5.0,
+    seed: int = 0,
+    max_steps: int = 500,
+    keep_failed: bool = False,
+    progress: Progress | None = None,
+) -> Demos:
+    """Plan ``episodes`` random lifts with a classical planner and drive each plan through the
+    environment (``track_plan``); lifts the planner cannot plan are skipped and counted."""
+    from liftpath.env.core import _resolve_site
+    from liftpath.plan.commands import run_method
+    from liftpath.plan.lift import PlanConfig
+
+    site = _resolve_site(site_file)
+    env, params = make(site=site, stage=stage, n_tasks=episodes, seed=seed, max_steps=max_steps)
+    parts, kept, successes, unplanned = [], 0, 0, 0
+    for i in range(episodes):
+        planning, lifting = planning_site(site, params.tasks, i, stage)
+        config = PlanConfig(budget_s=budget_s, seed=seed + i)
+        result = run_method(planning, lifting, method, config, {})
+        if not result.ok:
+            unplanned += 1
+        else:
+            rows, success = track_plan(env, params, i, result.plan, site)
+            successes += success
+            keep = np.array([success or keep_failed])
+            parts.append(_rows_of(rows, keep, kept))
+            kept += int(keep[0])
+        if progress is not None:
+            progress(1)
+    meta = {
+        "site": site_file or "casestudy",
+        "stage": stage,
+        "source": "planner",
+        "source_detail": f"{method}, budget {budget_s:g} s per lift, tracked through the "
+        f"environment (gain {TRACK_GAIN})",
+        "noise": 0.0,
+        "seed": seed,
+        "max_steps": max_steps,
+        "attempted": episodes,
+        "unplanned": unplanned,
+        "success_rate": successes / episodes,
+    }
+    return make_demos(_concat(parts), meta)
