@@ -35,6 +35,9 @@ class _Bar:
 
     def __call__(self, event: dict) -> None:
         stage = event["stage"]
+        if event["event"] == "note":
+            self.console.print(event["text"], highlight=False)
+            return
         if event["event"] == "stage_end":
             s = event["summary"]
             h = s["held_out"]

@@ -15,11 +15,17 @@ from pathlib import Path
 import yaml
 
 from liftpath.errors import LiftpathError
+from liftpath.learn.bc import LOSSES, BCConfig
+from liftpath.learn.gail import GAILConfig
 from liftpath.learn.ppo import PPOConfig
 
 STAGE_ORDER = ("c1", "c2", "c3")
 SHAPE_FIELDS = ("hidden", "share_params", "residual")
 """PPO fields every stage must share (the network carried from stage to stage)"""
+NESTED = {"bc": BCConfig, "gail": GAILConfig}
+"""PPO fields that are configs of their own (a stage overrides some of their fields)"""
+DEMO_SOURCES = ("scripted",)
+"""demonstration sources the runner records itself, besides earlier stages and files"""
 
 
 @dataclass(frozen=True)
@@ -35,7 +41,12 @@ class StageConfig:
     max_env_steps: int = 20_000_000
     """environment steps after which the stage ends even if the criterion is not met"""
     ppo: dict = field(default_factory=dict)
-    """PPOConfig fields overridden in this stage (e.g. ``lr``, ``ent_coef``, ``bc_updates``)"""
+    """PPOConfig fields overridden in this stage (e.g. ``lr``, ``ent_coef``, ``bc: {strength}``)"""
+    demos: tuple = ()
+    """demonstrations of each crane for BC and GAIL, one entry per crane (TowerCrane1 first): an
+    earlier stage of the run (its trained policy's episodes, recorded at its end), ``scripted``
+    (the scripted operator in this stage), a liftpath-demos/1 file, or null (none for that
+    crane); empty: no imitation in this stage"""
 
 
 DEFAULT_STAGES = {
@@ -70,6 +81,12 @@ class CurriculumConfig:
     """chunks between success checks on the held-out lifts"""
     checkpoint_every: int = 4
     """chunks between checkpoints (one is also written at the end of every stage)"""
+    demo_episodes: int = 256
+    """episodes the runner records for a stage's demonstrations (only the successful ones kept)"""
+    demo_noise: float = 0.2
+    """std of the noise added to the executed actions while recording (labels stay clean)"""
+    demo_seed: int = 2_000_003
+    """seed of the recorded episodes' lifts (stage i uses demo_seed + i)"""
     ppo: PPOConfig = field(default_factory=PPOConfig)
     """the PPO settings common to every stage"""
     stages: dict = field(default_factory=lambda: dict(DEFAULT_STAGES))
@@ -77,7 +94,11 @@ class CurriculumConfig:
 
     def stage_ppo(self, stage: str) -> PPOConfig:
         """The PPO config of one stage (common settings with the stage's overrides)."""
-        return dataclasses.replace(self.ppo, **self.stages[stage].ppo)
+        overrides = dict(self.stages[stage].ppo)
+        for name in NESTED:
+            if name in overrides:
+                overrides[name] = dataclasses.replace(getattr(self.ppo, name), **overrides[name])
+        return dataclasses.replace(self.ppo, **overrides)
 
     def to_dict(self) -> dict:
         out = dataclasses.asdict(self)
@@ -99,11 +120,27 @@ def _check_fields(cls: type, data: dict, where: str) -> None:
             raise LiftpathError(f"{where}: unknown field {key!r} (expected one of {sorted(names)})")
 
 
-def _ppo(data: dict, where: str) -> dict:
+def _ppo(data: dict, where: str, nested_as_dicts: bool = False) -> dict:
+    """PPO fields (a stage's overrides keep ``bc`` and ``gail`` as dicts, merged later)."""
+    if not isinstance(data, dict):
+        raise LiftpathError(f"{where}: expected a mapping of PPO fields")
     _check_fields(PPOConfig, data, where)
     data = dict(data)
     if "hidden" in data:
         data["hidden"] = tuple(int(x) for x in data["hidden"])
+    for name, cls in NESTED.items():
+        if name not in data:
+            continue
+        value = data[name]
+        if isinstance(value, cls):
+            continue
+        if not isinstance(value, dict):
+            raise LiftpathError(f"{where}.{name}: expected a mapping of {cls.__name__} fields")
+        _check_fields(cls, value, f"{where}.{name}")
+        value = dict(value)
+        if "hidden" in value:
+            value["hidden"] = tuple(int(x) for x in value["hidden"])
+        data[name] = value if nested_as_dicts else cls(**value)
     return data
 
 
@@ -121,14 +158,19 @@ def config_from_dict(data: dict, where: str = "config") -> CurriculumConfig:
                 raise LiftpathError(f"{where}: stages: unknown stage {name!r} (c1, c2 or c3)")
             stage = dict(stage or {})
             _check_fields(StageConfig, stage, f"{where}: stages.{name}")
-            overrides = _ppo(stage.pop("ppo", {}) or {}, f"{where}: stages.{name}.ppo")
+            overrides = _ppo(
+                stage.pop("ppo", {}) or {}, f"{where}: stages.{name}.ppo", nested_as_dicts=True
+            )
             for key in SHAPE_FIELDS:
                 if key in overrides:
                     raise LiftpathError(
                         f"{where}: stages.{name}.ppo.{key}: the network is shared by every "
                         "stage; set it under ppo"
                     )
-            stages[name] = StageConfig(**stage, ppo=overrides)
+            demos = stage.pop("demos", None) or ()
+            if not isinstance(demos, list | tuple):
+                raise LiftpathError(f"{where}: stages.{name}.demos: expected a list, one per crane")
+            stages[name] = StageConfig(**stage, ppo=overrides, demos=tuple(demos))
         config = CurriculumConfig(**data, ppo=ppo, stages=stages)
     except TypeError as e:
         raise LiftpathError(f"{where}: {e}") from e
@@ -140,6 +182,13 @@ def _validate(c: CurriculumConfig, where: str) -> None:
     p = c.ppo
     if p.batch_size % p.num_minibatches:
         raise LiftpathError(f"{where}: ppo: num_envs x num_steps must divide into num_minibatches")
+    if not isinstance(c.demo_episodes, int) or c.demo_episodes < 1:
+        raise LiftpathError(f"{where}: demo_episodes must be a positive whole number")
+    if not c.demo_noise >= 0:
+        raise LiftpathError(f"{where}: demo_noise must be 0 or more, not {c.demo_noise!r}")
+    for name in STAGE_ORDER:
+        if name in c.stages:
+            _validate_imitation(c, name, f"{where}: stages.{name}")
     for name, value in (
         ("n_tasks", c.n_tasks),
         ("eval_episodes", c.eval_episodes),
@@ -165,3 +214,42 @@ def load_config(path: str | Path | None) -> CurriculumConfig:
     except yaml.YAMLError as e:
         raise LiftpathError(f"{path}: not valid YAML or JSON ({str(e).splitlines()[0]})") from e
     return config_from_dict(data or {}, str(path))
+
+
+def _validate_imitation(c: CurriculumConfig, stage: str, where: str) -> None:
+    p = c.stage_ppo(stage)
+    for name, value in (
+        ("ppo.bc.pretrain_steps", p.bc.pretrain_steps),
+        ("ppo.bc.steps", p.bc.steps),
+    ):
+        if not isinstance(value, int) or value < 0:
+            raise LiftpathError(f"{where}.{name}: must be a whole number >= 0, not {value!r}")
+    for name, value in (
+        ("ppo.bc.batch_size", p.bc.batch_size),
+        ("ppo.gail.epochs", p.gail.epochs),
+        ("ppo.demo_buffer", p.demo_buffer),
+    ):
+        if not isinstance(value, int) or value < 1:
+            raise LiftpathError(f"{where}.{name}: must be a positive whole number, not {value!r}")
+    for name, value in (
+        ("ppo.bc.strength", p.bc.strength),
+        ("ppo.gail.strength", p.gail.strength),
+        ("ppo.gail.gradient_penalty", p.gail.gradient_penalty),
+    ):
+        if not (isinstance(value, int | float) and value >= 0):
+            raise LiftpathError(f"{where}.{name}: must be a number >= 0, not {value!r}")
+    for name, value in (("ppo.bc.lr", p.bc.lr), ("ppo.gail.lr", p.gail.lr)):
+        if not (isinstance(value, int | float) and value > 0):
+            raise LiftpathError(f"{where}.{name}: must be a positive number, not {value!r}")
+    if p.bc.loss not in LOSSES:
+        raise LiftpathError(f"{where}.ppo.bc.loss: must be one of {', '.join(LOSSES)}")
+    demos = c.stages[stage].demos
+    if len(demos) > 2:
+        raise LiftpathError(f"{where}.demos: one entry per crane (two at most), got {len(demos)}")
+    for k, spec in enumerate(demos):
+        if spec is None or spec in DEMO_SOURCES:
+            continue
+        if not isinstance(spec, str):
+            raise LiftpathError(f"{where}.demos[{k}]: expected a stage, 'scripted' or a file")
+        if spec in STAGE_ORDER and STAGE_ORDER.index(spec) >= STAGE_ORDER.index(stage):
+            raise LiftpathError(f"{where}.demos[{k}]: {spec} is not an earlier stage than {stage}")

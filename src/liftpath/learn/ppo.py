@@ -23,7 +23,11 @@ from liftpath.env.core import DualCraneEnv
 from liftpath.env.observe import OBS_SIZE
 from liftpath.env.scripted import scripted_action
 from liftpath.env.types import EnvParams, EnvState, unpack_task
+from liftpath.learn import bc as bclib
+from liftpath.learn import gail as gaillib
 from liftpath.learn import networks as nn
+from liftpath.learn.bc import BCConfig
+from liftpath.learn.gail import GAILConfig
 
 
 @dataclass(frozen=True)
@@ -70,6 +74,12 @@ class PPOConfig:
     """behavioural-cloning updates of the scripted operator before PPO (0: none)"""
     bc_lr: float = 1e-3
     """learning rate of the behavioural-cloning warm start"""
+    bc: BCConfig = field(default_factory=BCConfig)
+    """behavioural cloning of the stage's demonstrations (``liftpath.learn.bc``)"""
+    gail: GAILConfig = field(default_factory=GAILConfig)
+    """the GAIL reward from the stage's demonstrations (``liftpath.learn.gail``)"""
+    demo_buffer: int = 16384
+    """demonstration rows kept per crane (drawn from the stage's demonstrations)"""
     total_env_steps: int = 2_000_000
     """environment steps of ``make_train``'s run (the runner stops stages on success instead)"""
     stage: str = "c1"
@@ -105,6 +115,7 @@ class TrainState:
     obs: chex.Array  # (num_envs, n, OBS_SIZE) current observations
     key: chex.PRNGKey  # (2,)
     update: chex.Array  # () int32 updates done in this stage
+    imitation: dict = field(default_factory=dict)  # demo buffer (n, M, ...), discriminators
 
 
 def _active(env_state: EnvState, n: int) -> chex.Array:
@@ -139,9 +150,14 @@ class PPO:
     # INITIALISE
 
     def init(
-        self, key: chex.PRNGKey, env_params: EnvParams, carry: tuple[dict, dict] | None = None
+        self,
+        key: chex.PRNGKey,
+        env_params: EnvParams,
+        carry: tuple[dict, dict] | None = None,
+        demos: dict | None = None,
     ) -> TrainState:
-        """A fresh run; ``carry`` = (nets, observation statistics) from the previous stage."""
+        """A fresh run; ``carry`` = (nets, observation statistics) from the previous stage;
+        ``demos`` a demonstration buffer (``liftpath.learn.imitation``) for BC and GAIL."""
         cfg = self.cfg
         k_net, k_env, key = jax.random.split(key, 3)
         if carry is None:
@@ -152,6 +168,13 @@ class PPO:
             stats = nn.init_stats(cfg.n_nets, OBS_SIZE)
         else:
             nets, stats = carry
+        imitation = {}
+        if demos is not None:
+            imitation = self._init_imitation(jax.random.fold_in(k_net, 1), demos)
+            if carry is None and cfg.normalize_obs:  # a fresh network starts from their scales
+                stats = nn.update_stats(
+                    stats, jnp.swapaxes(demos["obs"], 0, 1), jnp.swapaxes(demos["weight"], 0, 1)
+                )
         obs, env_state = jax.vmap(self.env.reset, in_axes=(0, None))(
             jax.random.split(k_env, cfg.num_envs), env_params
         )
@@ -166,7 +189,15 @@ class PPO:
             obs=obs,
             key=key,
             update=jnp.zeros((), jnp.int32),
+            imitation=imitation,
         )
+
+    def _init_imitation(self, key: chex.PRNGKey, demos: dict) -> dict:
+        imitation = {"buffer": demos}
+        if self.cfg.gail.strength > 0:
+            disc = gaillib.init_discriminators(key, self.cfg.gail, self.n)
+            imitation |= {"disc": disc, "disc_opt": gaillib.optimizer(self.cfg.gail).init(disc)}
+        return imitation
 
     # COLLECT TRAJECTORIES
 
@@ -191,6 +222,10 @@ class PPO:
             obs2, env_state2, reward, term, trunc, info = step(
                 jax.random.split(k_step, cfg.num_envs), env_state, executed, env_params
             )
+            if "disc" in ts.imitation:  # GAIL: the discriminator's reward where the crane works
+                bonus = gaillib.gail_reward(cfg.gail, ts.imitation["disc"], ts.stats, obs, executed)
+                working = gaillib.working_steps(mask, obs, ts.imitation["buffer"])
+                reward = gaillib.mix_reward(reward, bonus, working, cfg.gail.strength)
             done = term | trunc
             ret_acc = ret_acc * cfg.gamma + reward
             ret_stats = _merge(ret_stats, ret_acc, mask.astype(jnp.float32))
@@ -325,12 +360,68 @@ class PPO:
         }
 
     def update(self, ts: TrainState, env_params: EnvParams) -> tuple[TrainState, dict]:
-        """One PPO update: a rollout, GAE, the clipped-objective epochs."""
+        """One PPO update: a rollout, GAE, the clipped-objective epochs (with the cloning loss of
+        demonstration rows when BC runs alongside PPO), then the GAIL discriminators."""
+        cfg = self.cfg
         ts, traj = self._rollout(ts, env_params, jnp.float32(0.0), teacher=False)
         adv, ret = self._gae(ts, traj)
         batch = {k: traj[k] for k in ("obs", "action", "logp", "mask")} | {"adv": adv, "ret": ret}
-        ts, aux = self._epochs(ts, batch, self._ppo_loss, self.tx)
-        return self._finish(ts, traj), self._episode_metrics(traj) | aux
+        loss_fn, extra = self._ppo_loss, {}
+        if "buffer" in ts.imitation and cfg.bc.strength > 0:
+            key, k_demo = jax.random.split(ts.key)
+            ts = ts.replace(key=key)
+            shape = (cfg.num_steps, cfg.num_envs)
+            batch |= bclib.sample_rows(ts.imitation["buffer"], k_demo, shape)
+            weight = bclib.weight_at(cfg.bc, ts.update.astype(jnp.float32) * cfg.batch_size)
+            loss_fn = self._with_bc(weight)
+            extra["bc_weight"] = weight
+        ts, aux = self._epochs(ts, batch, loss_fn, self.tx)
+        if "disc" in ts.imitation:
+            ts, gail_aux = self._train_gail(ts, traj)
+            aux |= gail_aux
+        return self._finish(ts, traj), self._episode_metrics(traj) | aux | extra
+
+    def _with_bc(self, weight: chex.Array) -> object:
+        """PPO's loss plus ``weight`` x the cloning loss of the minibatch's demonstration rows."""
+
+        def loss(nets: dict, stats: dict, mb: dict) -> tuple:
+            total, aux = self._ppo_loss(nets, stats, mb)
+            cloning = bclib.bc_loss(
+                nets, stats, mb["demo_obs"], mb["demo_action"], mb["demo_weight"], self.cfg.bc.loss
+            )
+            return total + weight * cloning, aux | {"bc_demo_loss": cloning}
+
+        return loss
+
+    def _train_gail(self, ts: TrainState, traj: dict) -> tuple[TrainState, dict]:
+        """The discriminators' epochs on this rollout's working steps against demonstrations."""
+        cfg = self.cfg
+        size = cfg.batch_size
+        working = gaillib.working_steps(traj["mask"], traj["obs"], ts.imitation["buffer"])
+        policy = {
+            "obs": traj["obs"].reshape(size, self.n, -1),
+            "action": jnp.clip(traj["action"], -1.0, 1.0).reshape(size, self.n, -1),
+            "weight": working.astype(jnp.float32).reshape(size, self.n),
+        }
+        key, k = jax.random.split(ts.key)
+        im = ts.imitation
+        state = {"disc": im["disc"], "disc_opt": im["disc_opt"]}
+        state, aux = gaillib.train_discriminators(
+            cfg.gail, state, ts.stats, policy, im["buffer"], k, cfg.num_minibatches
+        )
+        bonus = gaillib.gail_reward(cfg.gail, im["disc"], ts.stats, traj["obs"], traj["action"])
+        w = working.astype(jnp.float32)
+        aux["gail_reward"] = jnp.sum(bonus * w) / jnp.maximum(jnp.sum(w), 1.0)
+        return ts.replace(key=key, imitation=im | state), aux
+
+    def pretrain(self, ts: TrainState) -> tuple[TrainState, chex.Array]:
+        """Behavioural-cloning pre-training of the actor on the demonstration buffer
+        (``bc.pretrain_steps`` steps); returns the state and the loss of every step."""
+        key, k = jax.random.split(ts.key)
+        nets, losses = bclib.pretrain(
+            self.cfg.bc, ts.nets, ts.stats, ts.imitation["buffer"], k, self.cfg.max_grad_norm
+        )
+        return ts.replace(nets=nets, key=key, opt_state=self.tx.init(nets)), losses
 
     def bc_update(
         self, ts: TrainState, env_params: EnvParams, beta: chex.Array, opt_state: object

@@ -7,10 +7,12 @@
   observation is the environment's and every action is what was executed (see ``track_plan``).
 
 Scripted and policy episodes run in one jitted, vmapped rollout. With ``noise`` > 0 the executed
-action is the demonstrator's plus Gaussian noise of that standard deviation (clipped to [-1, 1])
-while the recorded label stays the demonstrator's clean action (noise injection, Laskey et al.
-2017, "DART"): the dataset then also shows how to recover from small mistakes, which is what a
-cloned policy needs. Only successful episodes are kept unless ``keep_failed``.
+action is the demonstrator's plus Gaussian noise of that standard deviation (clipped to [-1, 1];
+fading out within ``liftpath.learn.networks.GATE_M`` of the target, as the policies' exploration
+does, so that the docking stays exact) while the recorded label stays the demonstrator's action
+(noise injection, Laskey et al. 2017, "DART"): the dataset then also shows how to recover from
+small mistakes, which is what a cloned policy needs. Only successful episodes are kept unless
+``keep_failed``.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from liftpath.env.types import EnvParams, unpack_task
 from liftpath.errors import LiftpathError
 from liftpath.learn.demos import Demos, make_demos
 from liftpath.learn.evaluate import Policy, network_policy, scripted_policy
+from liftpath.learn.networks import gate, prior_constants
 
 Progress = Callable[[int], None]
 """called with the number of episodes just finished"""
@@ -53,10 +56,14 @@ def _recorder(env: DualCraneEnv, policy: Policy, n_episodes: int, length: int) -
         obs = params.tasks.start_obs[tasks]
         active = jax.vmap(lambda r: unpack_task(r, n).active)(state.task_row)
 
+        limits = prior_constants(params.cranes)
+
         def body(carry: tuple, k: chex.PRNGKey) -> tuple:
             state, obs, over, success = carry
             label = policy(theta, obs, state)
-            executed = jnp.clip(label + noise * jax.random.normal(k, label.shape), -1.0, 1.0)
+            fade = jax.vmap(gate, in_axes=(0, 1), out_axes=1)(limits, obs)[..., None]
+            shake = noise * fade * jax.random.normal(k, label.shape)
+            executed = jnp.clip(label + shake, -1.0, 1.0)
             obs2, state2, reward, term, trunc, info = step(state, executed, params)
             working = active & ~state.done & ~over[:, None]
             row = {"obs": obs, "action": label, "working": working, "reward": reward}
@@ -137,6 +144,24 @@ def record_rollouts(
         if progress is not None:
             progress(size)
     return _concat(parts), {"attempted": episodes, "success_rate": successes / max(episodes, 1)}
+
+
+def rollout_demos(
+    env: DualCraneEnv,
+    params: EnvParams,
+    policy: Policy,
+    theta: object,
+    episodes: int,
+    meta: dict,
+    noise: float = 0.0,
+    seed: int = 0,
+    progress: Progress | None = None,
+) -> Demos:
+    """A dataset of the successful ones of ``episodes`` episodes of a policy; ``meta`` names the
+    site, stage, source and its detail."""
+    rows, info = record_rollouts(env, params, policy, theta, episodes, noise, seed, False, progress)
+    meta = meta | {"noise": float(noise), "seed": seed, "max_steps": int(params.max_steps)}
+    return make_demos(rows, meta | info)
 
 
 def record(

@@ -5,6 +5,14 @@ A run folder holds ``config.json`` (the resolved config), ``checkpoint.npz`` (th
 checkpoint), ``tb/`` (TensorBoard events) and per stage ``<stage>/curve.png``,
 ``<stage>/summary.json`` and ``<stage>/policy/``; ``policy/`` is the last finished stage's.
 
+Knowledge transfer (as the paper): a stage with ``demos`` starts from demonstrations, per crane,
+by behavioural-cloning pre-training, cloning alongside PPO and a GAIL reward (``liftpath.learn.bc``,
+``liftpath.learn.gail``). A stage whose demonstrations a later stage of the run names is recorded
+at its end: ``demo_episodes`` episodes of its trained policy on lifts of its own stage
+(``demo_seed``), the successful ones kept, in ``<stage>/demos.npz`` (``liftpath-demos/1``);
+``scripted`` demonstrations are recorded into ``<stage>/scripted_demos.npz`` when the stage
+starts.
+
 Determinism: training advances in chunks of ``updates_per_chunk`` jitted PPO updates, and checks,
 logs and checkpoints happen only between chunks, so a run resumed from a checkpoint computes the
 same chunks on the same states as one left alone and ends with the same result.
@@ -28,7 +36,9 @@ from liftpath.errors import LiftpathError
 from liftpath.files import atomic_write
 from liftpath.learn import checkpoint
 from liftpath.learn.config import STAGE_ORDER, CurriculumConfig, StageConfig, config_from_dict
-from liftpath.learn.evaluate import episode_runner, network_policy, summarise
+from liftpath.learn.demos import Demos, load_demos, save_demos
+from liftpath.learn.evaluate import episode_runner, network_policy, scripted_policy, summarise
+from liftpath.learn.imitation import demo_buffer, empty_buffer
 from liftpath.learn.plots import learning_curve
 from liftpath.learn.policy import save_policy
 from liftpath.learn.ppo import PPO, PPOConfig, TrainState
@@ -137,19 +147,24 @@ class Curriculum:
         env, params = self._env(stage, cfg.task_seed + index, cfg.n_tasks)
         _, eval_params = self._env(stage, cfg.eval_seed + index, cfg.eval_episodes)
         ppo = PPO(pcfg, env)
-        chunk_fn, bc_fn, eval_fn = self._fns(ppo, cfg.eval_episodes)
+        chunk_fn, bc_fn, eval_fn, pretrain_fn = self._fns(ppo, cfg.eval_episodes)
         key = jax.random.fold_in(jax.random.PRNGKey(cfg.seed), index)
         run = _StageRun(stage=stage, results=results)
         if resumed is None:
-            run.ts = ppo.init(key, params, carry)
+            demos, run.imitation = self._stage_demos(stage, index, pcfg.demo_buffer)
+            run.ts = ppo.init(key, params, carry, demos)
             if pcfg.bc_updates:
                 run.ts, _ = bc_fn(run.ts, params)
                 run.bc_steps = pcfg.bc_updates * pcfg.batch_size
+            if demos is not None and pcfg.bc.pretrain_steps:
+                run.ts, losses = pretrain_fn(run.ts)
+                losses = np.asarray(losses)
+                run.imitation["bc_pretrain_loss"] = [float(losses[0]), float(losses[-1])]
             run.wall = time.perf_counter() - setup
         else:
             run.ts = resumed["ts"]
-            run.chunk, run.wall, run.bc_steps = (
-                resumed["meta"][k] for k in ("chunk", "wall_s", "bc_steps")
+            run.chunk, run.wall, run.bc_steps, run.imitation = (
+                resumed["meta"][k] for k in ("chunk", "wall_s", "bc_steps", "imitation")
             )
             for k in HISTORY_KEYS:
                 run.history[k] = list(resumed["extra"][f"history/{k}"])
@@ -214,6 +229,8 @@ class Curriculum:
             "steps_per_second": round(run.steps / max(run.wall, 1e-9), 1),
             "held_out": final,
         }
+        if run.imitation:
+            summary["imitation"] = run.imitation
         info = {"stage": run.stage, "site": cfg.site or "casestudy", "held_out": final}
         save_policy(folder / "policy", run.ts.nets, run.ts.stats, info)
         save_policy(self.folder / "policy", run.ts.nets, run.ts.stats, info)
@@ -222,7 +239,86 @@ class Curriculum:
         run.results = dict(run.results) | {run.stage: summary}
         self._save(run, finished=True)
         self.report({"event": "stage_end", "stage": run.stage, "summary": summary})
+        if self._needed_later(run.stage):
+            self._record_stage_demos(run.stage, theta)
         return summary, theta
+
+    # DEMONSTRATIONS
+
+    def _needed_later(self, stage: str) -> bool:
+        later = self.stages[self.stages.index(stage) + 1 :]
+        return any(stage in self.config.stages[s].demos for s in later if s in self.config.stages)
+
+    def _record(self, stage: str, source: str, theta: object) -> Demos:
+        """Record ``demo_episodes`` episodes of stage ``stage`` (scripted or the network theta)."""
+        from liftpath.learn.record import rollout_demos
+
+        cfg = self.config
+        index = STAGE_ORDER.index(stage)
+        env, params = self._env(stage, cfg.demo_seed + index, cfg.demo_episodes)
+        policy, detail = (
+            (scripted_policy, "liftpath.env.scripted")
+            if source == "scripted"
+            else (network_policy, f"{stage}/policy (this run)")
+        )
+        if source == "scripted":
+            theta = params
+        self.report({"event": "note", "stage": stage, "text": f"recording {stage} {source} demos"})
+        meta = {"site": cfg.site or "casestudy", "stage": stage, "source": source}
+        return rollout_demos(
+            env, params, policy, theta, cfg.demo_episodes, meta | {"source_detail": detail},
+            cfg.demo_noise, cfg.demo_seed + index,
+        )  # fmt: skip
+
+    def _record_stage_demos(self, stage: str, theta: tuple) -> Path:
+        path = self.folder / stage / "demos.npz"
+        demos = self._record(stage, "policy", theta)
+        save_demos(path, demos)
+        c = demos.meta["counts"]
+        self.report(
+            {
+                "event": "note",
+                "stage": stage,
+                "text": f"{stage}: wrote {path} ({c['episodes']} successful episodes of "
+                f"{demos.meta['attempted']}, {c['rows']:,} rows)",
+            }
+        )
+        return path
+
+    def _demos_of(self, spec: str, stage: str) -> Demos:
+        """The demonstrations one ``demos`` entry of ``stage`` names."""
+        if spec == "scripted":
+            path = self.folder / stage / "scripted_demos.npz"
+            if not path.exists():
+                save_demos(path, self._record(stage, "scripted", None))
+            return load_demos(path)
+        if spec in STAGE_ORDER:
+            path = self.folder / spec / "demos.npz"
+            if not path.exists():
+                policy = self.folder / spec / "policy"
+                if not (policy / "policy.npz").exists():
+                    raise LiftpathError(
+                        f"stages.{stage}.demos: stage {spec} has no trained policy in "
+                        f"{self.folder} to record demonstrations from (train {spec} in this run "
+                        "or name a liftpath-demos/1 file)"
+                    )
+                from liftpath.learn.policy import load_policy
+
+                nets, stats, _ = load_policy(policy)
+                self._record_stage_demos(spec, (nets, stats))
+            return load_demos(path)
+        return load_demos(spec)
+
+    def _stage_demos(self, stage: str, index: int, size: int) -> tuple[dict | None, dict]:
+        """The stage's demonstration buffer (None without demos) and what went into it."""
+        specs = self.config.stages[stage].demos if stage in self.config.stages else ()
+        if not any(s is not None for s in specs):
+            return None, {}
+        per_crane = [None if s is None else self._demos_of(s, stage) for s in specs]
+        per_crane += [None] * (2 - len(per_crane))
+        rows = [0 if d is None else int(np.sum(d.crane == k)) for k, d in enumerate(per_crane)]
+        info = {"demos": list(specs), "demo_rows": rows}
+        return demo_buffer(per_crane, size, self.config.demo_seed + index), info
 
     # LOGS AND CHECKPOINTS
 
@@ -243,7 +339,7 @@ class Curriculum:
         }
         scalars = {f"{stage}/train/{k}": v for k, v in mean.items() if np.isfinite(v)}
         for k, v in metrics.items():
-            if "loss" in k or k in ("entropy", "approx_kl"):
+            if "loss" in k or k in ("entropy", "approx_kl") or k.startswith(("gail_", "bc_")):
                 scalars[f"{stage}/loss/{k}"] = float(np.asarray(v)[-1])
         if last_eval is not None:
             for k, v in last_eval.items():
@@ -274,6 +370,7 @@ class Curriculum:
             "chunk": run.chunk,
             "wall_s": run.wall,
             "bc_steps": run.bc_steps,
+            "imitation": run.imitation,
             "finished": finished,
             "results": run.results,
         }
@@ -292,7 +389,10 @@ class Curriculum:
         index = self.stages.index(stage)
         pcfg = self.config.stage_ppo(stage)
         env, params = self._env(stage, self.config.task_seed + index, 8)
-        template = PPO(pcfg, env).init(jax.random.PRNGKey(0), params)
+        demos = None
+        if meta.get("imitation", {}).get("demos"):
+            demos = empty_buffer(env.n_cranes, pcfg.demo_buffer)
+        template = PPO(pcfg, env).init(jax.random.PRNGKey(0), params, None, demos)
         ts: TrainState = checkpoint.restore(path, template, arrays)
         ts = jax.tree_util.tree_map(jnp.asarray, ts)
         extra = checkpoint.extras(arrays)
@@ -312,7 +412,7 @@ def _compiled(config: PPOConfig, env: DualCraneEnv, n_eval: int, per_chunk: int)
     ppo = PPO(config, env)
     chunk = jax.jit(lambda ts, p: ppo.updates(ts, p, per_chunk))
     bc = jax.jit(lambda ts, p: ppo.bc_updates(ts, p, config.bc_updates))
-    return chunk, bc, episode_runner(env, network_policy, n_eval)
+    return chunk, bc, episode_runner(env, network_policy, n_eval), jax.jit(ppo.pretrain)
 
 
 @dataclass
@@ -327,6 +427,7 @@ class _StageRun:
     bc_steps: int = 0
     steps: int = 0
     passed: bool = False
+    imitation: dict = field(default_factory=dict)
     history: dict = field(default_factory=lambda: {k: [] for k in HISTORY_KEYS})
     evals: dict = field(default_factory=lambda: {k: [] for k in EVAL_KEYS})
 
