@@ -20,6 +20,7 @@ from rich.table import Table
 from liftpath.errors import LiftpathError
 from liftpath.files import atomic_write
 from liftpath.learn import commands as learn_commands
+from liftpath.learn.demo_commands import demos_app
 from liftpath.plan.commands import benchmark_command, plan_command
 from liftpath.report.commands import report as report_command
 from liftpath.site.ifc_cli import site_from_ifc_command
@@ -40,6 +41,7 @@ app.command("plan")(plan_command)
 app.command("benchmark")(benchmark_command)
 app.command("train")(learn_commands.train_command)
 app.command("evaluate")(learn_commands.evaluate_command)
+app.add_typer(demos_app, name="demos")
 console = Console(width=max(Console().width, 120))
 
 SiteArg = Annotated[

@@ -55,6 +55,7 @@ ARRAYS = {
     "reward": ((), np.float32),
 }
 SOURCES = ("scripted", "policy", "planner")
+"""where demonstrations come from (``liftpath.learn.record``)"""
 
 
 @dataclass(frozen=True)
@@ -140,6 +141,8 @@ def load_demos(path: str | Path) -> Demos:
 
 
 def _read(path: Path) -> tuple[dict[str, np.ndarray], object]:
+    if path.is_file() and not zipfile.is_zipfile(path):
+        raise LiftpathError(f"{path}: not a readable {FORMAT} file (not an .npz archive)")
     try:
         with np.load(path, allow_pickle=False) as data:
             arrays = {k: data[k] for k in data.files}

@@ -29,10 +29,11 @@ import numpy as np
 from liftpath.env.core import DualCraneEnv, _initial_state, make
 from liftpath.env.types import EnvParams, unpack_task
 from liftpath.errors import LiftpathError
-from liftpath.learn.demos import Demos, make_demos
+from liftpath.learn.demos import SOURCES, Demos, make_demos
 from liftpath.learn.evaluate import Policy, network_policy, scripted_policy
 from liftpath.learn.networks import gate, prior_constants
 
+__all__ = ["SOURCES", "record", "record_planner", "record_rollouts", "rollout_demos"]
 Progress = Callable[[int], None]
 """called with the number of episodes just finished"""
 BATCH = 128
