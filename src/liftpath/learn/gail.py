@@ -5,8 +5,8 @@ the pair comes from the demonstrations (its observation normalised with the poli
 statistics; the action clipped to [-1, 1], or left out with ``use_actions: false``). Every PPO
 update trains it on the same rollout batch, ``epochs`` passes of ``num_minibatches`` minibatches,
 against as many demonstration rows of that crane: binary cross-entropy (demonstrations 1, policy
-0) plus a gradient penalty (``gradient_penalty`` x (|grad D| - 1)² at points between the two, as
-ML-Agents). The reward of a policy step is
+0) plus a gradient penalty (``gradient_penalty`` x (|grad D| - 1)², D the probability, at random
+points between the two kinds of rows, as ML-Agents). The reward of a policy step is
 
     r_gail = -log(1 - D(s, a)) = softplus(logit), clipped to ``reward_clip``,
 
@@ -37,7 +37,7 @@ class GAILConfig:
     """reward = env reward + strength x GAIL reward per working step (0: no GAIL)"""
     hidden: tuple[int, ...] = (64, 64)
     """hidden layer widths of each crane's discriminator (tanh)"""
-    lr: float = 3e-4
+    lr: float = 1e-3
     """Adam learning rate of the discriminator"""
     epochs: int = 1
     """discriminator passes over each rollout"""
@@ -138,7 +138,8 @@ def discriminator_loss(
         mix = jax.random.uniform(key, (*wp.shape, 1))
         obs = mix * expert["obs"] + (1 - mix) * policy["obs"]
         act = mix * expert["action"] + (1 - mix) * policy["action"]
-        grad = jax.grad(lambda o, a: jnp.sum(logits(config, disc, stats, o, a)), (0, 1))(obs, act)
+        prob = lambda o, a: jnp.sum(jax.nn.sigmoid(logits(config, disc, stats, o, a)))  # noqa: E731
+        grad = jax.grad(prob, (0, 1))(obs, act)
         sq = jnp.sum(grad[0] ** 2, -1) + (jnp.sum(grad[1] ** 2, -1) if config.use_actions else 0)
         penalty = masked((jnp.sqrt(sq + 1e-12) - 1.0) ** 2, both)
     total = jnp.sum(jnp.where(used, bce + config.gradient_penalty * penalty, 0.0))
