@@ -18,6 +18,7 @@ from liftpath.learn.evaluate import evaluate, network_policy, scripted_policy
 from liftpath.learn.imitation import demo_buffer
 from liftpath.learn.ppo import PPO, PPOConfig
 from liftpath.learn.record import record_planner, rollout_demos
+from liftpath.learn.runner import Curriculum
 
 
 def synthetic_demos(rows=40, seed=0):
@@ -278,3 +279,52 @@ def test_demos_record_writes_a_dataset_that_info_describes(monkeypatch, capsys, 
         monkeypatch, capsys, "demos", "record", "--source", "policy", "-o", str(path)
     )
     assert code == 2 and "--policy" in err and err.count("\n") == 1
+
+
+TRANSFER_RUN = {
+    "n_tasks": 8,
+    "eval_episodes": 4,
+    "max_steps": 500,
+    "updates_per_chunk": 2,
+    "checkpoint_every": 1,
+    "demo_episodes": 4,
+    "ppo": {
+        "num_envs": 8,
+        "num_steps": 8,
+        "num_minibatches": 2,
+        "update_epochs": 1,
+        "hidden": [8, 8],
+        "demo_buffer": 512,
+        "bc": {"pretrain_steps": 50, "strength": 0.5, "steps": 64, "batch_size": 64},
+        "gail": {"strength": 0.1, "hidden": [8, 8]},
+    },
+    "stages": {
+        "c1": {"success": 1.01, "max_env_steps": 128},
+        "c2": {"success": 1.01, "max_env_steps": 128, "demos": ["c1", "c1"]},
+    },
+}
+
+
+def test_a_stage_without_the_demonstrations_it_names_is_refused(tmp_path):
+    run = Curriculum(config_from_dict(TRANSFER_RUN), tmp_path, ["c2"])
+    with pytest.raises(LiftpathError, match="stage c1 has no trained policy"):
+        run.run()
+
+
+@pytest.mark.slow
+def test_the_curriculum_records_c1_demonstrations_and_pretrains_c2_with_them(tmp_path):
+    events = []
+    results = Curriculum(config_from_dict(TRANSFER_RUN), tmp_path, ["c1", "c2"], None,
+                         events.append).run()  # fmt: skip
+    demos = load_demos(tmp_path / "c1" / "demos.npz")
+    assert demos.meta["stage"] == "c1" and demos.meta["source"] == "policy"
+    assert demos.meta["attempted"] == 4 and len(demos) > 0
+    imitation = results["c2"]["imitation"]
+    rows = [int(np.sum(demos.crane == k)) for k in range(2)]
+    assert imitation["demos"] == ["c1", "c1"] and imitation["demo_rows"] == rows
+    first, last = imitation["bc_pretrain_loss"]
+    assert last < first
+    assert any(e["event"] == "note" and "c1/demos.npz" in e["text"] for e in events)
+    assert "imitation" not in results["c1"]
+    again = Curriculum.resume(tmp_path).run(resume=True)  # a finished run resumes to itself
+    assert again["c2"]["held_out"] == results["c2"]["held_out"]

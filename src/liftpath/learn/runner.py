@@ -160,6 +160,13 @@ class Curriculum:
                 run.ts, losses = pretrain_fn(run.ts)
                 losses = np.asarray(losses)
                 run.imitation["bc_pretrain_loss"] = [float(losses[0]), float(losses[-1])]
+                start = summarise(
+                    eval_params, jax.device_get(eval_fn((run.ts.nets, run.ts.stats), eval_params))
+                )
+                run.imitation["held_out_after_pretrain"] = {
+                    "success": start["success_rate"],
+                    "collision": start["collision_rate"],
+                }
             run.wall = time.perf_counter() - setup
         else:
             run.ts = resumed["ts"]

@@ -1,0 +1,23 @@
+# Knowledge transfer for the plain network (residual: false, no scripted operator inside the
+# policy): C1 starts from scripted-operator demonstrations (noisy executions, clean labels), then
+# C2 and C3 transfer as in configs/imitation.yaml.
+seed: 0
+n_tasks: 256
+eval_episodes: 256
+max_steps: 500
+updates_per_chunk: 10
+demo_episodes: 512    # about 160,000 rows: the clone needs many states to generalise
+demo_noise: 0.3
+ppo:
+  residual: false
+  hidden: [64, 64]
+  demo_buffer: 65536
+  bc: {pretrain_steps: 20000, strength: 0.5, steps: 1000000, batch_size: 512}
+  gail: {strength: 0.1}
+stages:
+  c1:
+    success: 0.99
+    max_env_steps: 4000000
+    demos: [scripted, scripted]
+  c2: {success: 0.98, max_collision: 0.02, max_env_steps: 8000000, demos: [c1, c1]}
+  c3: {success: 0.95, max_collision: 0.05, max_env_steps: 6000000, demos: [c1, c2]}
