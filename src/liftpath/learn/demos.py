@@ -198,6 +198,8 @@ def describe(d: Demos) -> list[tuple[str, str]]:
         rows.append((f"crane {k + 1}", f"{per['rows']:,} rows, {per['episodes']} episodes"))
     if "success_rate" in m:
         rows.append(("success of the episodes run", f"{m['success_rate']:.1%}"))
+    if "unplanned" in m:
+        rows.append(("lifts the planner could not plan", str(m["unplanned"])))
     rows.append(("executed noise (std)", f"{m.get('noise', 0.0):g}"))
     if len(d):
         rows.append(("mean |action|", f"{float(np.mean(np.abs(d.action))):.3f}"))
