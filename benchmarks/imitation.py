@@ -19,6 +19,8 @@ environment steps and wall time each run took to meet the stage's success criter
 
 Run: python benchmarks/imitation.py [--networks residual,plain] [--seeds 3] [--budget 2000000]
      [--c1-budget 2000000] [--eval-episodes 128] [--updates-per-chunk 5] [--out runs/imitation]
+     [--reuse NETWORKS] (read those networks' runs from OUT/results.json, measured earlier with
+     the same flags)
 """
 
 from __future__ import annotations
@@ -244,12 +246,19 @@ def main() -> None:
         "--demo-episodes", type=int, default=None, help="override the configs' demo_episodes"
     )
     parser.add_argument("--out", default="runs/imitation")
+    parser.add_argument(
+        "--reuse", default="", help="networks whose runs to read from OUT/results.json instead"
+    )
     parser.add_argument("--no-record", action="store_true", help="leave BENCHMARKS.md alone")
     args = parser.parse_args()
     out = ROOT / args.out
     t0 = time.perf_counter()
-    results = {}
+    reuse = [n for n in args.reuse.split(",") if n]
+    saved = json.loads((out / "results.json").read_text()) if reuse else {}
+    results = {n: saved[n] for n in reuse}
     for network in args.networks.split(","):
+        if network in reuse:
+            continue
         results[network] = measure_network(network, args, out)
         (out / "results.json").write_text(json.dumps(results, indent=1))
     wall = time.perf_counter() - t0

@@ -1,6 +1,8 @@
 # Knowledge transfer for the plain network (residual: false, no scripted operator inside the
 # policy): C1 starts from scripted-operator demonstrations (noisy executions, clean labels), then
-# C2 and C3 transfer as in configs/imitation.yaml.
+# C2 and C3 transfer as in configs/imitation.yaml. Settings from short C1 trials on the 2-core
+# machine (docs/training.md, "Imitation"): with them C1 reaches 94 % held-out success right after
+# pre-training and its 99 % criterion within about 250,000 PPO steps.
 seed: 0
 n_tasks: 256
 eval_episodes: 256
@@ -11,8 +13,16 @@ demo_noise: 0.3
 ppo:
   residual: false
   hidden: [64, 64]
+  normalize_obs: false  # the observations are already scaled to [-1, 1]; running statistics
+                        # that move once PPO's own rollouts come in shift the clone's inputs
+                        # and undo the cloning within the first updates
   demo_buffer: 65536
-  bc: {pretrain_steps: 20000, strength: 0.5, steps: 1000000, batch_size: 512}
+  bc:
+    pretrain_steps: 20000
+    strength: 5.0       # strong enough to hold the clone while the critic learns...
+    steps: 2000000      # ...falling to 0 over 2 M steps
+    batch_size: 512
+    loss: loglik        # also fits the standard deviation, so exploration starts small
   gail: {strength: 0.1}
 stages:
   c1:
