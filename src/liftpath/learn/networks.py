@@ -156,13 +156,25 @@ def _mlp(layers: list, x: chex.Array) -> chex.Array:
 def init_network(
     key: chex.PRNGKey, obs_size: int, hidden: tuple[int, ...], init_log_std: float
 ) -> dict:
-    """One crane's actor-critic parameters."""
+    """One crane's actor-critic parameters. The first layers' weights from the other crane's
+    observation entries start at zero: they stay zero through C1, where those entries are, so a
+    network trained in C1 first ignores the other crane in C2 instead of answering its new inputs
+    with untrained weights."""
     ka, kc = jax.random.split(key)
     return {
-        "actor": _mlp_init(ka, (obs_size, *hidden, ACTION_SIZE), 0.01),
-        "critic": _mlp_init(kc, (obs_size, *hidden, 1), 1.0),
+        "actor": _blind_to_other_crane(_mlp_init(ka, (obs_size, *hidden, ACTION_SIZE), 0.01)),
+        "critic": _blind_to_other_crane(_mlp_init(kc, (obs_size, *hidden, 1), 1.0)),
         "log_std": jnp.full((ACTION_SIZE,), init_log_std, jnp.float32),
     }
+
+
+OTHER_CRANE_FROM = 16
+"""the observation entries from this one on describe the other crane (``liftpath.env.observe``)"""
+
+
+def _blind_to_other_crane(layers: list) -> list:
+    w, b = layers[0]
+    return [(w.at[OTHER_CRANE_FROM:].set(0.0), b), *layers[1:]]
 
 
 def init_networks(
