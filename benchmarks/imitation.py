@@ -278,6 +278,15 @@ def main() -> None:
         "is not counted). Wall time counts compilation "
         f"and held-out checks. Whole benchmark: {wall / 60:.0f} min.",
         "",
+        *(
+            [
+                f"The {', '.join(reuse)} rows come from an earlier run of this script with the "
+                f"same flags (its results.json), the others from this one.",
+                "",
+            ]
+            if reuse
+            else []
+        ),
         *table(results, args.budget),
         "",
         *[f"![{p.stem}]({p.relative_to(BENCHMARKS_MD.parent)})" for p in pngs],
