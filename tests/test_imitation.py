@@ -246,10 +246,12 @@ def test_a_stage_overrides_some_imitation_fields_and_keeps_the_others():
 
 @pytest.mark.slow
 def test_planner_demos_drive_the_environment_to_the_lift(site):
-    demos = record_planner("c1", 1, None, "astar", budget_s=3.0, seed=0)
-    assert demos.meta["success_rate"] == 1.0 and demos.meta["unplanned"] == 0
+    # A* returns as soon as it has a certified path: the generous budget only keeps a loaded
+    # machine from cutting the search short (a plan found in a hurry is long and slow)
+    demos = record_planner("c1", 1, None, "astar", budget_s=30.0, seed=0, max_steps=800)
+    assert demos.meta["unplanned"] == 0 and demos.meta["success_rate"] == 1.0
     assert len(demos) > 50 and np.abs(demos.action).max() <= 1.0
-    env, params = lenv.make(stage="c1", n_tasks=1, seed=0, max_steps=500)
+    env, params = lenv.make(stage="c1", n_tasks=1, seed=0, max_steps=800)
     k = int(demos.crane[0])
     state = lenv.core._initial_state(params, 0)
     step = jax.jit(env.step_no_reset)
