@@ -255,9 +255,10 @@ def main() -> None:
     t0 = time.perf_counter()
     reuse = [n for n in args.reuse.split(",") if n]
     saved = json.loads((out / "results.json").read_text()) if reuse else {}
-    results = {n: saved[n] for n in reuse}
+    results = {}
     for network in args.networks.split(","):
         if network in reuse:
+            results[network] = saved[network]
             continue
         results[network] = measure_network(network, args, out)
         (out / "results.json").write_text(json.dumps(results, indent=1))
