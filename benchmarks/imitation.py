@@ -261,7 +261,8 @@ def main() -> None:
             results[network] = saved[network]
             continue
         results[network] = measure_network(network, args, out)
-        (out / "results.json").write_text(json.dumps(results, indent=1))
+        (out / "results.json").write_text(json.dumps(saved | results, indent=1))
+    (out / "results.json").write_text(json.dumps(results, indent=1))
     wall = time.perf_counter() - t0
     figures = ROOT / "benchmarks" / "figures"
     criteria = {"c2": 0.98, "c3": 0.95}
