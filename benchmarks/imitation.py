@@ -204,8 +204,9 @@ def _carried(curve: dict, steps: list[int]) -> np.ndarray:
 def table(results: dict, budget: int) -> list[str]:
     lines = [
         "| network | stage | training | criterion met | env steps to criterion (median) | "
-        "wall s to criterion (median) | final held-out success (mean) |",
-        "|---|---|---|---:|---:|---:|---:|",
+        "wall s to criterion (median) | held-out success at the start (mean) | final held-out "
+        "success (mean) | final collisions (mean) |",
+        "|---|---|---|---:|---:|---:|---:|---:|---:|",
     ]
     for network, by_stage in results.items():
         for stage in ("c2", "c3"):
@@ -226,10 +227,12 @@ def table(results: dict, budget: int) -> list[str]:
                 )
                 wall = f"{statistics.median(r['wall_time_s'] for r in met):.0f}" if met else "-"
                 final = statistics.mean(r["held_out"]["success_rate"] for r in runs)
+                collisions = statistics.mean(r["held_out"]["collision_rate"] for r in runs)
+                start = statistics.mean(r["curve"]["success"][0] for r in runs)
                 name = "PPO" if arm == "without" else "PPO + BC + GAIL"
                 lines.append(
                     f"| {network} | {stage.upper()} | {name} | {len(met)}/{len(runs)} | {steps} "
-                    f"| {wall} | {final:.1%} |"
+                    f"| {wall} | {start:.1%} | {final:.1%} | {collisions:.1%} |"
                 )
     return lines
 
@@ -276,9 +279,9 @@ def main() -> None:
         f"{args.updates_per_chunk} updates (16,384 steps each); criterion C2 98 % success and at "
         "most 2 % collisions, C3 95 % and 5 %. Both arms of a stage start from the same weights "
         "(C2: the C1 policy; C3: the seed's C2 policy trained without imitation). Env steps "
-        "count PPO's rollouts only (BC pre-training uses none; recording the demonstrations, "
-        "is not counted). Wall time counts compilation "
-        f"and held-out checks. Whole benchmark: {wall / 60:.0f} min.",
+        "count PPO's rollouts only (BC pre-training uses none; recording the demonstrations is "
+        "not counted). Wall time counts compilation and held-out checks"
+        + (f"; this run took {wall / 60:.0f} min." if len(reuse) < len(results) else "."),
         "",
         *(
             [
