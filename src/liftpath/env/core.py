@@ -91,7 +91,7 @@ class DualCraneEnv:
         t = _task_fields(state)
         internal, _ = _internal_per_crane(clr, state.q.shape[0])
         error = _error(params, state)
-        direction = nearest_direction(clr.nearest_part, clr.nearest_obstacle, clr.external)
+        direction = nearest_direction(clr.nearest_part, clr.nearest_obstacle)
         obs = observe(
             params.cranes,
             state.q,

@@ -56,27 +56,19 @@ STEP = 0.01
 """[m] the finite-difference step of ``nearest_direction``"""
 
 
-def nearest_direction(part: chex.Array, obstacle: chex.Array, distance: chex.Array) -> chex.Array:
+def nearest_direction(part: chex.Array, obstacle: chex.Array) -> chex.Array:
     """Unit vectors (n, 3) from each crane's closest part toward its nearest obstacle.
 
     The direction in which moving the part shrinks the exact distance fastest: minus the
-    distance's gradient with respect to the part's centre. ``distance`` (n,) is the exact
-    distance already measured. Across the plan the gradient is taken by forward differences over
-    1 cm (the distance is 1-Lipschitz and smooth almost everywhere; ``jax.grad`` of the same
-    expression is three times slower inside a vmapped step). Vertically it is exact and costs no
-    distance evaluation, because boxes that stay vertical separate into a plan part and a height
-    part: d = sqrt(d_xy² + d_z²) when apart, the larger overlap when not.
+    distance's gradient with respect to the part's centre, by forward differences over 1 cm (the
+    distance is 1-Lipschitz and smooth almost everywhere; ``jax.grad`` of the same expression is
+    three times slower inside a vmapped step).
     """
-    moved = part[:, None, :] + STEP * jnp.eye(2, 8)[None]  # moved 1 cm along x and along y
+    moved = part[:, None, :] + jnp.concatenate([jnp.zeros((1, 8)), STEP * jnp.eye(3, 8)])[None]
     d = distance_components(
         tuple(moved[..., i] for i in range(8)), tuple(obstacle[:, None, i] for i in range(8))
-    )
-    grad_xy = (d - distance[:, None]) / STEP
-    below = jnp.sign(obstacle[:, 2] - part[:, 2])  # +1: the obstacle is above the part
-    gap_z = jnp.abs(obstacle[:, 2] - part[:, 2]) - part[:, 5] - obstacle[:, 5]
-    apart = -below * jnp.maximum(gap_z, 0.0) / jnp.maximum(distance, 1e-6)
-    overlapping = jnp.where(gap_z >= distance, -below, 0.0)  # the height overlap is the least
-    grad = jnp.concatenate([grad_xy, jnp.where(distance > 0, apart, overlapping)[:, None]], -1)
+    )  # (n, 4): at the part and moved 1 cm along x, y, z
+    grad = (d[:, 1:] - d[:, :1]) / STEP
     norm = jnp.linalg.norm(grad, axis=-1, keepdims=True)
     return -grad / jnp.maximum(norm, 1e-6)
 

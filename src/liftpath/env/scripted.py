@@ -1,10 +1,9 @@
 """A scripted crane operator: the classic three-phase lift, as a pure JAX policy.
 
 Raise the hook to travel height (its shortest depth), slew and trolley over the target, lower onto
-it. Every axis follows a braking profile (speed at most sqrt(2 a |error|), and at most
-``FINAL_GAIN`` |error| in the last centimetres) so that it stops on its target. It knows nothing
-about obstacles beyond travelling high, and nothing about the other crane: it is a baseline and a
-demonstrator for the tests and for imitation, not a planner.
+it. Every axis follows a braking profile (speed at most sqrt(2 a |error|)) so that it stops on its
+target. It knows nothing about obstacles beyond travelling high, and nothing about the other
+crane: it is a baseline and a demonstrator for the tests and for imitation, not a planner.
 """
 
 from __future__ import annotations
@@ -19,14 +18,8 @@ PLAN_TOLERANCE = (0.01, 0.3)
 """slew [rad] and trolley [m] errors under which the hook may go down"""
 
 
-FINAL_GAIN = 1.0
-"""[1/s] speed per unit of error in the final approach (the last centimetres): there the speed is
-proportional to the error, so the action is Lipschitz in the state and rounding is not magnified"""
-
-
 def _braking(error: chex.Array, v_max: chex.Array, a_max: chex.Array) -> chex.Array:
-    braking = jnp.sqrt(2.0 * a_max * jnp.abs(error)) * 0.8
-    speed = jnp.minimum(v_max, jnp.minimum(braking, FINAL_GAIN * jnp.abs(error)))
+    speed = jnp.minimum(v_max, jnp.sqrt(2.0 * a_max * jnp.abs(error)) * 0.8)
     return jnp.clip(jnp.sign(error) * speed / v_max, -1.0, 1.0)
 
 

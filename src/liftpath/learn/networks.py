@@ -235,6 +235,10 @@ def travel_depth(c: dict, obs: chex.Array) -> chex.Array:
     return jnp.where(low, jnp.minimum(c["under_depth"], target_depth), c["h_min"])
 
 
+FINAL_GAIN = 1.0
+"""[1/s] speed per unit of error in the operator's final approach (the last centimetres): there
+the speed is proportional to the error, so the action is Lipschitz in the observation and rounding
+is not magnified (the environment's scripted operator brakes by the square root alone)"""
 PASSING_WINDOW = 0.35
 """slew angle [rad] ahead within which the upper crane keeps its trolley clear of the other crane"""
 
@@ -279,7 +283,7 @@ def scripted_prior(c: dict, obs: chex.Array) -> chex.Array:
     through the other crane (``detour``), and the upper crane carries its module under the other
     crane's jib near it (``travel_depth``).
     """
-    from liftpath.env.scripted import FINAL_GAIN, PLAN_TOLERANCE
+    from liftpath.env.scripted import PLAN_TOLERANCE
 
     c = jax.tree_util.tree_map(jax.lax.stop_gradient, c)
     scale = jnp.stack([jnp.full_like(c["r_max"], jnp.pi), c["r_max"], c["h_max"]], -1)
@@ -300,7 +304,8 @@ def scripted_prior(c: dict, obs: chex.Array) -> chex.Array:
     hoist = jnp.where(over, error[..., 2], rise)
     plan = jnp.where((at_travel | over)[..., None], error[..., :2], 0.0)
     wanted = jnp.concatenate([plan, hoist[..., None]], -1)
-    # the operator's braking profile (liftpath.env.scripted._braking)
+    # braking (at most sqrt(2 a |error|)), and in the last centimetres proportional to the error,
+    # so the action is Lipschitz in the observation (rounding is not magnified)
     braking = jnp.sqrt(2.0 * c["a_max"] * jnp.abs(wanted)) * 0.8
     speed = jnp.minimum(c["v_max"], jnp.minimum(braking, FINAL_GAIN * jnp.abs(wanted)))
     action = jnp.clip(jnp.sign(wanted) * speed / c["v_max"], -1.0, 1.0)
