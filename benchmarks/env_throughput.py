@@ -55,7 +55,7 @@ def main() -> None:
     k_load, k_hook = params.sweep.load.shape[-1], params.sweep.hook.shape[-1]
     lines += [
         "",
-        f"Best: {best:,.0f} steps/s. Stage C3, case study ({params.sweep.obstacles.shape[0] - 1} "
+        f"Best: {best:,.0f} steps/s. Stage C3, case study ({params.sweep.obstacles.shape[-1] - 1} "
         f"obstacles; the load is measured against the {k_load} and the hook and rope against the "
         f"{k_hook} that its slew sector and trolley band can come within 5 m of), random actions, "
         f"{STEPS}-step jitted scans.",

@@ -53,7 +53,7 @@ DUMMY_DISTANCE = 1.0e5
 
 @chex.dataclass(frozen=True)
 class SweepTables:
-    obstacles: chex.Array  # (m + 1, 8) cx, cy, cz, hx, hy, hz, cos yaw, sin yaw; last is padding
+    obstacles: chex.Array  # (8, m + 1) rows cx, cy, cz, hx, hy, hz, cos yaw, sin yaw; last is padding
     load: chex.Array  # (n, sectors, bands, k_load) int32 obstacle indices near the load
     hook: chex.Array  # (n, sectors, bands, k_hook) int32 ... near the hook block and rope
     upper: chex.Array  # (n, sectors, k_upper) int32 ... near jib, counter-jib, trolley (may be 0)
@@ -192,7 +192,7 @@ def sweep_tables(
     n = len(cranes)
     widths = [(c.trolley_range[1] - c.trolley_range[0]) / bands for c in cranes]
     return SweepTables(
-        obstacles=jnp.asarray(comp),
+        obstacles=jnp.asarray(comp.T),  # component-major: see ``capped_clearance``
         load=jnp.asarray(_pad(load, (n, sectors, bands), m)),
         hook=jnp.asarray(_pad(hook, (n, sectors, bands), m)),
         upper=jnp.asarray(_pad(upper, (n, sectors), m, least=0)),
@@ -285,26 +285,27 @@ def box_components(boxes: chex.Array) -> chex.Array:
     return jnp.concatenate([boxes[..., :6], jnp.cos(boxes[..., 6:]), jnp.sin(boxes[..., 6:])], -1)
 
 
+def _split(boxes: chex.Array) -> tuple[chex.Array, ...]:
+    """(..., 8) components as a tuple of eight (...) arrays."""
+    return tuple(boxes[..., i] for i in range(8))
+
+
 def _dist(a: chex.Array, b: chex.Array) -> chex.Array:
-    return distance_components(
-        tuple(a[..., i] for i in range(8)), tuple(b[..., i] for i in range(8))
-    )
+    return distance_components(_split(a), _split(b))
 
 
 def min_and_index(d: chex.Array) -> tuple[chex.Array, chex.Array]:
-    """Least value along the last axis and its index, in one reduction (ties: lowest index).
+    """Least value along the last axis and its index (ties: lowest index).
 
-    ``jnp.min`` and ``jnp.argmin`` side by side make XLA compute ``d`` twice, fused into each.
+    Two plain reductions over ``d`` held in memory: XLA's CPU backend vectorises them, while one
+    variadic (value, index) reduction runs scalar, 3.4x slower on the distance kernel. The
+    barrier keeps ``d`` from being fused, and so computed, into each reduction separately.
     """
+    d = jax.lax.optimization_barrier(d)
+    least = jnp.min(d, -1)
     index = jax.lax.broadcasted_iota(jnp.int32, d.shape, d.ndim - 1)
-
-    def keep_less(a: tuple, b: tuple) -> tuple:
-        (av, ai), (bv, bi) = a, b
-        take_b = (bv < av) | ((bv == av) & (bi < ai))
-        return jnp.where(take_b, bv, av), jnp.where(take_b, bi, ai)
-
-    init = (jnp.array(jnp.inf, d.dtype), jnp.array(0, jnp.int32))
-    return jax.lax.reduce((d, index), init, keep_less, (d.ndim - 1,))
+    first = jnp.min(jnp.where(d == least[..., None], index, d.shape[-1] - 1), -1)
+    return least, first
 
 
 def _take(x: chex.Array, index: chex.Array) -> chex.Array:
@@ -339,14 +340,16 @@ def capped_clearance(
     sector, band = cell(tables, q)
     rows = jnp.arange(n)
 
-    # CHECKS: (parts, obstacle ids (n, k), obstacle boxes (n, k, 8)); ids < 0 are dynamic
+    # CHECKS: (parts, obstacle ids (n, k), obstacle components: 8 arrays (n, k)); ids < 0 are
+    # dynamic. Each component is gathered on its own so that the kernel reads contiguous rows:
+    # gathering (n, k, 8) rows and slicing them makes the fused loop strided, 1.6x slower.
     checks = []
     for part_ids, table in (((LOAD,), tables.load), ((ROPE, HOOK), tables.hook)):
         ids = table[rows, sector, band]
-        checks.append((part_ids, ids, tables.obstacles[ids]))
+        checks.append((part_ids, ids, tuple(row[ids] for row in tables.obstacles)))
     if tables.upper.shape[-1]:
         ids = tables.upper[rows, sector]
-        checks.append((UPPER_PARTS, ids, tables.obstacles[ids]))
+        checks.append((UPPER_PARTS, ids, tuple(row[ids] for row in tables.obstacles)))
     # dynamic: the modules on their trucks or set down, and the crane's own mast
     rest = jnp.concatenate([box_components(resting), parts[:, MAST]], 0)  # (2n, 8)
     rest_ids = jnp.concatenate([-2 - jnp.arange(n), jnp.full((n,), -1)]).astype(jnp.int32)
@@ -355,7 +358,7 @@ def capped_clearance(
         (
             HANGING_PARTS,
             jnp.broadcast_to(rest_ids, (n, 2 * n)),
-            jnp.broadcast_to(rest, (n, 2 * n, 8)),
+            _split(jnp.broadcast_to(rest, (n, 2 * n, 8))),
             here,
         )
     )
@@ -364,7 +367,7 @@ def capped_clearance(
             (
                 UPPER_PARTS,
                 jnp.broadcast_to(rest_ids[:n], (n, n)),
-                jnp.broadcast_to(rest[:n], (n, n, 8)),
+                _split(jnp.broadcast_to(rest[:n], (n, n, 8))),
                 here[:, :n],
             )
         )
@@ -372,7 +375,8 @@ def capped_clearance(
     # SLOTS: one per (check, part), each with its least distance and that obstacle's column
     least, cols, slot_part, slot_check = [], [], [], []
     for c, (part_ids, _, boxes, *here) in enumerate(checks):
-        d = _dist(parts[:, jnp.array(part_ids), None], boxes[:, None])  # (n, parts, k)
+        part = _split(parts[:, jnp.array(part_ids), None])  # (n, parts, 1) each
+        d = distance_components(part, tuple(b[:, None] for b in boxes))  # (n, parts, k)
         valid = exists[:, jnp.array(part_ids), None] & (here[0][:, None, :] if here else True)
         m, col = min_and_index(jnp.where(valid, d, FAR))
         least.append(m)
@@ -386,7 +390,8 @@ def capped_clearance(
     ident, box = jnp.full((n,), -1, jnp.int32), parts[:, MAST]
     for c, (_, ids, boxes, *_) in enumerate(checks):
         ident = jnp.where(which == c, _take(ids, col), ident)
-        box = jnp.where((which == c)[:, None], _take(boxes, col), box)
+        picked = jnp.stack([_take(b, col) for b in boxes], -1)
+        box = jnp.where((which == c)[:, None], picked, box)
     slot_part = np.array(slot_part)
     part_dist = jnp.stack(
         [
