@@ -49,6 +49,9 @@ NOTHING_NEAR = -1000
 """``external_id`` where nothing is within the cap"""
 DUMMY_DISTANCE = 1.0e5
 """where padding entries of the lists stand: far from everything"""
+LANES = 8
+"""float32 lanes of the CPU's vector unit: XLA vectorises a kernel loop along its last axis,
+fully only where that axis is a multiple of this, so the lists are padded to one"""
 
 
 @chex.dataclass(frozen=True)
@@ -123,7 +126,7 @@ def _near(cells: np.ndarray, boxes: np.ndarray, cap: float) -> list[np.ndarray]:
 
 
 def _pad(lists: list[np.ndarray], shape: tuple[int, ...], pad: int, least: int = 1) -> np.ndarray:
-    k = max(least, max(len(x) for x in lists))
+    k = -(-max(least, max(len(x) for x in lists)) // LANES) * LANES
     out = np.full((len(lists), k), pad, np.int32)
     for i, x in enumerate(lists):
         out[i, : len(x)] = x
