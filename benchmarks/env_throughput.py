@@ -10,6 +10,7 @@ from __future__ import annotations
 import sys
 
 import jax
+import numpy as np
 
 import liftpath.env as lenv
 from record import median_seconds, record
@@ -52,13 +53,16 @@ def main() -> None:
         best = max(best, rate)
         lines.append(f"| {batch:,} | {rate:,.0f} |")
         print(lines[-1], flush=True)
-    k_load, k_hook = params.sweep.load.shape[-1], params.sweep.hook.shape[-1]
+    sweep = params.sweep
+    m = sweep.obstacles.shape[-1] - 1  # the padding entry's index
+    k_load, k_hook = (int(np.max(np.sum(np.asarray(t) < m, -1))) for t in (sweep.load, sweep.hook))
     lines += [
         "",
-        f"Best: {best:,.0f} steps/s. Stage C3, case study ({params.sweep.obstacles.shape[-1] - 1} "
-        f"obstacles; the load is measured against the {k_load} and the hook and rope against the "
-        f"{k_hook} that its slew sector and trolley band can come within 5 m of), random actions, "
-        f"{STEPS}-step jitted scans.",
+        f"Best: {best:,.0f} steps/s. Stage C3, case study ({m} obstacles; the load is measured "
+        f"against at most {k_load} and the hook and rope against at most {k_hook}, the ones "
+        f"their slew sector and trolley band can come within 5 m of, in lists padded to "
+        f"{sweep.load.shape[-1]} and {sweep.hook.shape[-1]}), random actions, {STEPS}-step "
+        "jitted scans.",
     ]
     if not quick:
         record("Environment throughput", lines)
