@@ -123,8 +123,9 @@ def base_config(network: str, args: argparse.Namespace) -> dict:
     if args.demo_episodes is not None:
         data["demo_episodes"] = args.demo_episodes
     data["stages"]["c1"]["max_env_steps"] = args.c1_budget
-    for stage in ("c2", "c3"):
+    for stage in ("c2", "c3"):  # each run ends on the criterion: the steps it took to meet it
         data["stages"][stage]["max_env_steps"] = args.budget
+        data["stages"][stage]["min_env_steps"] = 0
     return data
 
 

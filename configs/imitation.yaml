@@ -34,7 +34,9 @@ ppo:
     use_actions: true
     gradient_penalty: 10.0
     reward_clip: 10.0
-stages:
-  c1: {success: 0.99, max_collision: 0.0, max_env_steps: 4000000}
-  c2: {success: 0.98, max_collision: 0.02, max_env_steps: 8000000, demos: [c1, c1]}
-  c3: {success: 0.95, max_collision: 0.05, max_env_steps: 6000000, demos: [c1, c2]}
+stages:                     # the default's stages (configs/default.yaml), plus the demos
+  c1: {success: 0.99, max_collision: 0.0, min_env_steps: 300000, max_env_steps: 2000000}
+  c2: {success: 0.98, max_collision: 0.02, min_env_steps: 1000000, max_env_steps: 4000000,
+       ppo: {lr: 0.00005}, demos: [c1, c1]}
+  c3: {success: 0.95, max_collision: 0.05, min_env_steps: 500000, max_env_steps: 3000000,
+       ppo: {lr: 0.00005}, demos: [c1, c2]}
