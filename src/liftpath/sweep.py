@@ -56,7 +56,7 @@ fully only where that axis is a multiple of this, so the lists are padded to one
 
 @chex.dataclass(frozen=True)
 class SweepTables:
-    obstacles: chex.Array  # (8, m + 1) rows cx, cy, cz, hx, hy, hz, cos yaw, sin yaw; last is padding
+    obstacles: chex.Array  # (8, m + 1) rows cx, cy, cz, hx, hy, hz, cos, sin of yaw; last pads
     load: chex.Array  # (n, sectors, bands, k_load) int32 obstacle indices near the load
     hook: chex.Array  # (n, sectors, bands, k_hook) int32 ... near the hook block and rope
     upper: chex.Array  # (n, sectors, k_upper) int32 ... near jib, counter-jib, trolley (may be 0)
@@ -300,11 +300,9 @@ def _dist(a: chex.Array, b: chex.Array) -> chex.Array:
 def min_and_index(d: chex.Array) -> tuple[chex.Array, chex.Array]:
     """Least value along the last axis and its index (ties: lowest index).
 
-    Two plain reductions over ``d`` held in memory: XLA's CPU backend vectorises them, while one
-    variadic (value, index) reduction runs scalar, 3.4x slower on the distance kernel. The
-    barrier keeps ``d`` from being fused, and so computed, into each reduction separately.
+    Two plain reductions: XLA's CPU backend vectorises them, while one variadic (value, index)
+    reduction compiles to scalar code, 3.4x slower with the distance kernel fused into it.
     """
-    d = jax.lax.optimization_barrier(d)
     least = jnp.min(d, -1)
     index = jax.lax.broadcasted_iota(jnp.int32, d.shape, d.ndim - 1)
     first = jnp.min(jnp.where(d == least[..., None], index, d.shape[-1] - 1), -1)
