@@ -45,6 +45,8 @@ from record import BENCHMARKS_MD, record
 ROOT = Path(__file__).resolve().parent.parent
 CONFIGS = {"residual": "configs/imitation.yaml", "plain": "configs/imitation-plain.yaml"}
 ARMS = ("without", "with")
+CURVE_KEYS = ("env_steps", "success", "collision")
+CRITERIA = {"c2": (0.98, 0.02), "c3": (0.95, 0.05)}  # success at least, collisions at most
 
 
 def stage_config(base: dict, stage: str, seed: int, arm: str, demos: list[str] | None) -> object:
@@ -59,33 +61,14 @@ def stage_config(base: dict, stage: str, seed: int, arm: str, demos: list[str] |
     return config_from_dict(data)
 
 
-def start_success(config: object, stage: str, init: tuple | None) -> float:
-    """Held-out success of the starting weights on the runner's held-out lifts of the stage."""
-    from liftpath.learn.evaluate import evaluate, network_policy
-
-    env, params = _make_env(
-        config.site, stage, config.eval_episodes, config.eval_seed, config.max_steps
-    )
-    return evaluate(env, params, network_policy, init, config.eval_episodes)["success_rate"]
-
-
 def run_stage(config: object, folder: Path, stage: str, init: tuple | None) -> dict:
-    """Train one stage; its summary and its held-out checks (env steps, success rate), with the
-    start's (after BC pre-training where there is one) at step 0."""
+    """Train one stage; its summary and its held-out checks (env steps, success and collision
+    rates), the first of them of the policy it starts from (after BC pre-training where there
+    is one: that uses no env steps)."""
     summary = Curriculum(config, folder, [stage], init).run()[stage]
     _, arrays = checkpoint.read(folder / "checkpoint.npz")
     extra = checkpoint.extras(arrays)
-    after_bc = summary.get("imitation", {}).get("held_out_after_pretrain")
-    if after_bc is not None:
-        start = after_bc["success"]
-    elif init is not None:
-        start = start_success(config, stage, init)
-    else:
-        start = float("nan")
-    summary["curve"] = {
-        "env_steps": [0, *extra["evals/env_steps"].tolist()],
-        "success": [start, *extra["evals/success"].tolist()],
-    }
+    summary["curve"] = {k: extra[f"evals/{k}"].tolist() for k in CURVE_KEYS}
     print(
         f"  {stage} {folder.name}: passed={summary['passed']} steps={summary['env_steps']:,} "
         f"wall={summary['wall_time_s']:.0f}s held-out success "
@@ -202,38 +185,47 @@ def _carried(curve: dict, steps: list[int]) -> np.ndarray:
     return np.where(idx >= 0, ys[np.clip(idx, 0, len(ys) - 1)], np.nan)
 
 
-def table(results: dict, budget: int) -> list[str]:
+def first_met(curve: dict, stage: str) -> int | None:
+    """Env steps of the first held-out check that met the stage's criterion (None: none did)."""
+    success, collision = CRITERIA[stage]
+    for steps, s, c in zip(*(curve[k] for k in CURVE_KEYS), strict=True):
+        if s >= success and c <= collision:
+            return int(steps)
+    return None
+
+
+def _median_of(values: list, of: int) -> str:
+    """The median of the runs that got there, and how many did not."""
+    if not values:
+        return f"none of {of}"
+    median = f"{statistics.median(values):,.0f}"
+    return median if len(values) == of else f"{median} ({of - len(values)} of {of} never)"
+
+
+def table(results: dict) -> list[str]:
     lines = [
-        "| network | stage | training | criterion met | env steps to criterion (median) | "
-        "wall s to criterion (median) | held-out success at the start (mean) | final held-out "
-        "success (mean) | final collisions (mean) |",
-        "|---|---|---|---:|---:|---:|---:|---:|---:|",
+        "| network | stage | training | criterion met | first check meeting it, env steps "
+        "(median) | env steps to the stage's end (median) | wall s to the stage's end (median) "
+        "| held-out success at the start (mean) | final held-out success (mean) | final "
+        "collisions (mean) |",
+        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for network, by_stage in results.items():
         for stage in ("c2", "c3"):
             for arm in ARMS:
                 runs = by_stage[stage][arm]
                 met = [r for r in runs if r["passed"]]
-                steps = (
-                    f"{statistics.median(r['env_steps'] for r in met):,.0f}"
-                    if len(met) == len(runs)
-                    else (
-                        f"not reached within the budget in {len(runs) - len(met)} of {len(runs)}"
-                        + (
-                            f" (others {statistics.median(r['env_steps'] for r in met):,.0f})"
-                            if met
-                            else ""
-                        )
-                    )
-                )
-                wall = f"{statistics.median(r['wall_time_s'] for r in met):.0f}" if met else "-"
+                first = [f for r in runs if (f := first_met(r["curve"], stage)) is not None]
+                steps = _median_of([r["env_steps"] for r in met], len(runs))
+                wall = _median_of([r["wall_time_s"] for r in met], len(runs))
                 final = statistics.mean(r["held_out"]["success_rate"] for r in runs)
                 collisions = statistics.mean(r["held_out"]["collision_rate"] for r in runs)
                 start = statistics.mean(r["curve"]["success"][0] for r in runs)
                 name = "PPO" if arm == "without" else "PPO + BC + GAIL"
                 lines.append(
-                    f"| {network} | {stage.upper()} | {name} | {len(met)}/{len(runs)} | {steps} "
-                    f"| {wall} | {start:.1%} | {final:.1%} | {collisions:.1%} |"
+                    f"| {network} | {stage.upper()} | {name} | {len(met)}/{len(runs)} "
+                    f"| {_median_of(first, len(runs))} | {steps} | {wall} | {start:.1%} "
+                    f"| {final:.1%} | {collisions:.1%} |"
                 )
     return lines
 
@@ -269,9 +261,8 @@ def main() -> None:
     (out / "results.json").write_text(json.dumps(results, indent=1))
     wall = time.perf_counter() - t0
     figures = ROOT / "benchmarks" / "figures"
-    criteria = {"c2": 0.98, "c3": 0.95}
     pngs = [
-        curves_png(figures / f"imitation_{stage}.png", stage, results, criteria[stage])
+        curves_png(figures / f"imitation_{stage}.png", stage, results, CRITERIA[stage][0])
         for stage in ("c2", "c3")
     ]
     lines = [
@@ -281,8 +272,11 @@ def main() -> None:
         "most 2 % collisions, C3 95 % and 5 %. Both arms of a stage start from the same weights "
         "(C2: the C1 policy; C3: the seed's C2 policy trained without imitation). Env steps "
         "count PPO's rollouts only (BC pre-training uses none; recording the demonstrations is "
-        "not counted). Wall time counts compilation and held-out checks"
-        + (f"; this run took {wall / 60:.0f} min." if len(reuse) < len(results) else "."),
+        "not counted). The first held-out check is of the starting policy (after BC "
+        "pre-training where there is one); a stage trains at least one chunk of "
+        f"{args.updates_per_chunk * 16_384:,} steps before it may end on its criterion, and it "
+        "hands on the best policy its checks saw. Wall time counts compilation and held-out "
+        "checks" + (f"; this run took {wall / 60:.0f} min." if len(reuse) < len(results) else "."),
         "",
         *(
             [
@@ -293,7 +287,7 @@ def main() -> None:
             if reuse
             else []
         ),
-        *table(results, args.budget),
+        *table(results),
         "",
         *[f"![{p.stem}]({p.relative_to(BENCHMARKS_MD.parent)})" for p in pngs],
     ]
