@@ -106,9 +106,9 @@ def base_config(network: str, args: argparse.Namespace) -> dict:
     if args.demo_episodes is not None:
         data["demo_episodes"] = args.demo_episodes
     data["stages"]["c1"]["max_env_steps"] = args.c1_budget
-    for stage in ("c2", "c3"):  # each run ends on the criterion: the steps it took to meet it
+    for stage in ("c2", "c3"):  # each run ends on the criterion, or trains the whole budget
         data["stages"][stage]["max_env_steps"] = args.budget
-        data["stages"][stage]["min_env_steps"] = 0
+        data["stages"][stage]["min_env_steps"] = args.budget if args.train_full else 0
     return data
 
 
@@ -206,8 +206,8 @@ def table(results: dict) -> list[str]:
     lines = [
         "| network | stage | training | criterion met | first check meeting it, env steps "
         "(median) | env steps to the stage's end (median) | wall s to the stage's end (median) "
-        "| held-out success at the start (mean) | final held-out success (mean) | final "
-        "collisions (mean) |",
+        "| held-out success at the start (mean) | last check: success / collisions (mean) "
+        "| handed on: success / collisions (mean) |",
         "|---|---|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for network, by_stage in results.items():
@@ -221,11 +221,12 @@ def table(results: dict) -> list[str]:
                 final = statistics.mean(r["held_out"]["success_rate"] for r in runs)
                 collisions = statistics.mean(r["held_out"]["collision_rate"] for r in runs)
                 start = statistics.mean(r["curve"]["success"][0] for r in runs)
+                last = [statistics.mean(r["curve"][k][-1] for r in runs) for k in CURVE_KEYS[1:]]
                 name = "PPO" if arm == "without" else "PPO + BC + GAIL"
                 lines.append(
                     f"| {network} | {stage.upper()} | {name} | {len(met)}/{len(runs)} "
                     f"| {_median_of(first, len(runs))} | {steps} | {wall} | {start:.1%} "
-                    f"| {final:.1%} | {collisions:.1%} |"
+                    f"| {last[0]:.1%} / {last[1]:.1%} | {final:.1%} / {collisions:.1%} |"
                 )
     return lines
 
@@ -244,6 +245,12 @@ def main() -> None:
     parser.add_argument("--out", default="runs/imitation")
     parser.add_argument(
         "--reuse", default="", help="networks whose runs to read from OUT/results.json instead"
+    )
+    parser.add_argument(
+        "--train-full",
+        action="store_true",
+        help="train every run's whole budget, so that the curves show where PPO goes after the "
+        "criterion is met",
     )
     parser.add_argument("--no-record", action="store_true", help="leave BENCHMARKS.md alone")
     args = parser.parse_args()
@@ -272,7 +279,9 @@ def main() -> None:
         "most 2 % collisions, C3 95 % and 5 %. Both arms of a stage start from the same weights "
         "(C2: the C1 policy; C3: the seed's C2 policy trained without imitation). Env steps "
         "count PPO's rollouts only (BC pre-training uses none; recording the demonstrations is "
-        "not counted). The first held-out check is of the starting policy (after BC "
+        "not counted)."
+        + (" Every run trains its whole budget." if args.train_full else "")
+        + " The first held-out check is of the starting policy (after BC "
         "pre-training where there is one); a stage trains at least one chunk of "
         f"{args.updates_per_chunk * 16_384:,} steps before it may end on its criterion, and it "
         "hands on the best policy its checks saw. Wall time counts compilation and held-out "
