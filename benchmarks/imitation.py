@@ -36,7 +36,7 @@ import numpy as np
 import yaml
 
 from liftpath.learn import checkpoint
-from liftpath.learn.config import config_from_dict
+from liftpath.learn.config import DEFAULT_STAGES, config_from_dict
 from liftpath.learn.demos import save_demos
 from liftpath.learn.policy import load_policy
 from liftpath.learn.runner import Curriculum, _make_env
@@ -46,7 +46,8 @@ ROOT = Path(__file__).resolve().parent.parent
 CONFIGS = {"residual": "configs/imitation.yaml", "plain": "configs/imitation-plain.yaml"}
 ARMS = ("without", "with")
 CURVE_KEYS = ("env_steps", "success", "collision")
-CRITERIA = {"c2": (0.98, 0.02), "c3": (0.95, 0.05)}  # success at least, collisions at most
+CRITERIA = {s: (DEFAULT_STAGES[s].success, DEFAULT_STAGES[s].max_collision) for s in ("c2", "c3")}
+"""per stage: success at least, collisions at most (the curriculum's own criteria)"""
 
 
 def stage_config(base: dict, stage: str, seed: int, arm: str, demos: list[str] | None) -> object:
@@ -275,8 +276,10 @@ def main() -> None:
     lines = [
         f"Case study, random lifts; {args.seeds} seeds per arm; budget {args.budget:,} env steps "
         f"per stage (C1 {args.c1_budget:,}); held-out checks of {args.eval_episodes} lifts every "
-        f"{args.updates_per_chunk} updates (16,384 steps each); criterion C2 98 % success and at "
-        "most 2 % collisions, C3 95 % and 5 %. Both arms of a stage start from the same weights "
+        f"{args.updates_per_chunk} updates (16,384 steps each); criterion C2 "
+        f"{CRITERIA['c2'][0]:.0%} success and at most {CRITERIA['c2'][1]:.0%} collisions, C3 "
+        f"{CRITERIA['c3'][0]:.0%} and {CRITERIA['c3'][1]:.0%}. Both arms of a stage start from "
+        "the same weights "
         "(C2: the C1 policy; C3: the seed's C2 policy trained without imitation). Env steps "
         "count PPO's rollouts only (BC pre-training uses none; recording the demonstrations is "
         "not counted)."
