@@ -9,13 +9,13 @@ eval_episodes: 256    # held-out lifts of each success check
 eval_seed: 1000003
 max_steps: 500        # 250 s of crane time
 updates_per_chunk: 10
-eval_every: 1
+eval_every_steps: 1000000
 checkpoint_every: 4
 ppo:
-  num_envs: 256
-  num_steps: 64
-  update_epochs: 4
-  num_minibatches: 4
+  num_envs: 2048        # C1 and C2: 1,024 per crane (one lane each, see docs/training.md)
+  num_steps: 16
+  update_epochs: 2
+  num_minibatches: 2
   gamma: 0.995
   gae_lambda: 0.95
   clip_eps: 0.2

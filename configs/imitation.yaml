@@ -10,7 +10,7 @@ eval_episodes: 256
 eval_seed: 1000003
 max_steps: 500
 updates_per_chunk: 10
-eval_every: 1
+eval_every_steps: 1000000
 checkpoint_every: 4
 demo_episodes: 256
 demo_noise: 0.2

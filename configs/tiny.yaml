@@ -3,7 +3,7 @@ n_tasks: 16
 eval_episodes: 16
 max_steps: 120
 updates_per_chunk: 2
-eval_every: 1
+eval_every_steps: 1
 checkpoint_every: 1
 ppo:
   num_envs: 16

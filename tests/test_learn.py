@@ -30,7 +30,7 @@ TINY_RUN = {
     "eval_episodes": 8,
     "max_steps": 80,
     "updates_per_chunk": 2,
-    "eval_every": 1,
+    "eval_every_steps": 1,
     "checkpoint_every": 1,
     "ppo": {
         "num_envs": 8,

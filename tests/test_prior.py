@@ -90,7 +90,7 @@ def test_a_stage_hands_on_the_best_policy_its_checks_saw(tmp_path):
             "eval_episodes": 8,
             "max_steps": 120,
             "updates_per_chunk": 2,
-            "eval_every": 1,
+            "eval_every_steps": 1,
             "ppo": {"num_envs": 8, "num_steps": 8, "num_minibatches": 2, "hidden": [8, 8]},
             "stages": {"c1": {"success": 1.01, "max_env_steps": 640}},
         }

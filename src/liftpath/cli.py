@@ -274,8 +274,29 @@ def demo(
         raise typer.Exit(1)
 
 
+def use_compilation_cache() -> Path | None:
+    """Keep JAX's compiled programs on disk, so that a second run skips XLA compilation.
+
+    ``LIFTPATH_COMPILATION_CACHE`` names the folder (``off``: no cache); the default is
+    ``$XDG_CACHE_HOME/liftpath/jax`` (``~/.cache/liftpath/jax``).
+    """
+    import os
+
+    import jax
+
+    setting = os.environ.get("LIFTPATH_COMPILATION_CACHE", "")
+    if setting == "off":
+        return None
+    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    folder = Path(setting) if setting else base / "liftpath" / "jax"
+    jax.config.update("jax_compilation_cache_dir", str(folder))
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+    return folder
+
+
 def main() -> None:
     """Entry point: run the app, turning bad input into one line and exit status 2."""
+    use_compilation_cache()
     try:
         app()
     except LiftpathError as e:

@@ -166,8 +166,13 @@ def _parked_q(
     return np.array([slew, rng.uniform(r0, r1), rng.uniform(h0, h0 + 0.4 * (h1 - h0))])
 
 
-def random_lift_tasks(site: Site, stage: str, n_tasks: int, seed: int = 0) -> TaskPool:
-    """``n_tasks`` random lifts of the site's modules from random, rule-abiding starts."""
+def random_lift_tasks(
+    site: Site, stage: str, n_tasks: int, seed: int = 0, crane: int | None = None
+) -> TaskPool:
+    """``n_tasks`` random lifts of the site's modules from random, rule-abiding starts.
+
+    ``crane`` (C1 and C2): the index of the crane that lifts in every task; by default each task
+    draws one of the cranes that have modules."""
     from liftpath.env.core import safe_tasks, slew_reachable
 
     _check_stage(site, stage)
@@ -175,10 +180,14 @@ def random_lift_tasks(site: Site, stage: str, n_tasks: int, seed: int = 0) -> Ta
     by_crane = _lifts_by_crane(site)
     if not any(by_crane):
         raise LiftpathError(f"site {site.name!r} has no modules to lift")
+    if crane is not None and not by_crane[crane]:
+        raise LiftpathError(f"site {site.name!r}: crane {site.cranes[crane].id} has no modules")
     kept: list[TaskPool] = []
     count = 0
     for _ in range(20):
-        pool = _pool([_random_task(site, stage, by_crane, rng) for _ in range(2 * n_tasks + 8)])
+        pool = _pool(
+            [_random_task(site, stage, by_crane, rng, crane) for _ in range(2 * n_tasks + 8)]
+        )
         ok = safe_tasks(site, pool)
         if stage == "c2":  # the parked crane must leave the learner a way round
             ok = ok & slew_reachable(site, pool)
@@ -191,14 +200,18 @@ def random_lift_tasks(site: Site, stage: str, n_tasks: int, seed: int = 0) -> Ta
 
 
 def _random_task(
-    site: Site, stage: str, by_crane: list[list[Module]], rng: np.random.Generator
+    site: Site,
+    stage: str,
+    by_crane: list[list[Module]],
+    rng: np.random.Generator,
+    crane: int | None = None,
 ) -> dict[str, np.ndarray]:
     n = len(site.cranes)
     start = np.array([_random_q(c, rng) for c in site.cranes])
     if stage == "c3":
         lifts = [mods[rng.integers(len(mods))] if mods else None for mods in by_crane]
         return _task(site, lifts, start, [m is not None for m in lifts], [True] * n)
-    k = int(rng.choice([j for j, mods in enumerate(by_crane) if mods]))
+    k = int(rng.choice([j for j, mods in enumerate(by_crane) if mods])) if crane is None else crane
     lifts: list[Module | None] = [None] * n
     lifts[k] = by_crane[k][rng.integers(len(by_crane[k]))]
     active = [j == k for j in range(n)]

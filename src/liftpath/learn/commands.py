@@ -24,7 +24,8 @@ class _Bar:
             TextColumn("[bold]{task.fields[stage]}"),
             BarColumn(),
             TextColumn("{task.completed:>11,.0f} steps"),
-            TextColumn("{task.fields[sps]:>7,.0f}/s"),
+            TextColumn("{task.fields[train_sps]:>8,.0f}/s training"),
+            TextColumn("{task.fields[sps]:>8,.0f}/s overall"),
             TextColumn("return {task.fields[ret]:>8.1f}"),
             TextColumn("success {task.fields[succ]}"),
             TextColumn("collision {task.fields[coll]}"),
@@ -43,15 +44,24 @@ class _Bar:
             h = s["held_out"]
             verdict = "passed" if s["passed"] else "NOT passed"
             self.console.print(
-                f"{stage}: {verdict} in {s['wall_time_s']:.0f} s, "
-                f"{s['env_steps']:,} steps ({s['steps_per_second']:,.0f}/s); held out: success "
+                f"{stage}: {verdict} in {s['wall_s']:.0f} s, {s['env_steps']:,} steps "
+                f"({s['steps_per_second']:,.0f}/s overall, {s['train_steps_per_second']:,.0f}/s "
+                f"in {s['train_s']:.0f} s of training; {s['compile_s']:.0f} s compiling, "
+                f"{s['eval_s']:.0f} s of held-out checks); held out: success "
                 f"{h['success_rate']:.1%}, collision {h['collision_rate']:.1%}",
                 highlight=False,
             )
             return
         if stage not in self.tasks:
             self.tasks[stage] = self.progress.add_task(
-                "", total=event["max_steps"], stage=stage, sps=0, ret=0.0, succ="-", coll="-"
+                "",
+                total=event["max_steps"],
+                stage=stage,
+                sps=0,
+                train_sps=0,
+                ret=0.0,
+                succ="-",
+                coll="-",
             )
         ev, train = event["held_out"], event["train"]
 
@@ -63,6 +73,7 @@ class _Bar:
             self.tasks[stage],
             completed=event["steps"],
             sps=event["sps"],
+            train_sps=event["train_sps"],
             ret=train["return"] if train["return"] == train["return"] else 0.0,
             succ=rate("success", "success"),
             coll=rate("collision", "collision"),
@@ -82,17 +93,27 @@ def train_command(
         str | None,
         typer.Option("--init", help="start from this policy folder (or 'bundled')"),
     ] = None,
+    max_env_steps: Annotated[
+        int | None,
+        typer.Option(
+            "--max-env-steps",
+            min=1,
+            help="train every stage exactly this many env steps (its budget and minimum)",
+        ),
+    ] = None,
 ) -> None:
     """Train crane policies through the curriculum C1 -> C2 -> C3 (PPO, jitted)."""
-    from liftpath.learn.config import load_config
+    from liftpath.learn.config import load_config, with_step_budget
     from liftpath.learn.policy import load_policy
     from liftpath.learn.runner import Curriculum, stages_for
 
     console = Console(stderr=True)
     bar = _Bar(console)
     if resume is not None:
-        if config is not None:
-            raise LiftpathError("--resume continues a run with its own config; drop --config")
+        if config is not None or max_env_steps is not None:
+            raise LiftpathError(
+                "--resume continues a run with its own config; drop --config and --max-env-steps"
+            )
         run = Curriculum.resume(resume, bar)
         run.check_resume()
     else:
@@ -100,7 +121,10 @@ def train_command(
         if init is not None:
             nets, stats, _ = load_policy(init)
             start = (nets, stats)
-        run = Curriculum(load_config(config), out, stages_for(stage), start, bar)
+        settings = load_config(config)
+        if max_env_steps is not None:
+            settings = with_step_budget(settings, max_env_steps)
+        run = Curriculum(settings, out, stages_for(stage), start, bar)
     with bar.progress:
         results = run.run(resume=resume is not None)
     folder = resume if resume is not None else out

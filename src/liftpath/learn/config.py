@@ -91,8 +91,9 @@ class CurriculumConfig:
     """environment time limit [control steps of 0.5 s]"""
     updates_per_chunk: int = 10
     """PPO updates per jitted call; checks, logs and checkpoints happen between calls"""
-    eval_every: int = 1
-    """chunks between success checks on the held-out lifts"""
+    eval_every_steps: int = 1_000_000
+    """environment steps between held-out checks (one also follows every chunk whose training
+    episodes met the criterion, and the stage's last chunk)"""
     checkpoint_every: int = 4
     """chunks between checkpoints (one is also written at the end of every stage)"""
     demo_episodes: int = 256
@@ -194,8 +195,11 @@ def config_from_dict(data: dict, where: str = "config") -> CurriculumConfig:
 
 def _validate(c: CurriculumConfig, where: str) -> None:
     p = c.ppo
-    if p.batch_size % p.num_minibatches:
-        raise LiftpathError(f"{where}: ppo: num_envs x num_steps must divide into num_minibatches")
+    if p.num_envs % 2 or (p.num_envs // 2 * p.num_steps) % p.num_minibatches:
+        raise LiftpathError(
+            f"{where}: ppo: num_envs must be even (C1 and C2 split them between the cranes) and "
+            "num_envs / 2 x num_steps must divide into num_minibatches"
+        )
     if not isinstance(c.demo_episodes, int) or c.demo_episodes < 1:
         raise LiftpathError(f"{where}: demo_episodes must be a positive whole number")
     if not c.demo_noise >= 0:
@@ -207,13 +211,23 @@ def _validate(c: CurriculumConfig, where: str) -> None:
         ("n_tasks", c.n_tasks),
         ("eval_episodes", c.eval_episodes),
         ("updates_per_chunk", c.updates_per_chunk),
-        ("eval_every", c.eval_every),
+        ("eval_every_steps", c.eval_every_steps),
         ("checkpoint_every", c.checkpoint_every),
         ("ppo.num_envs", p.num_envs),
         ("ppo.num_steps", p.num_steps),
     ):
         if not isinstance(value, int) or value < 1:
             raise LiftpathError(f"{where}: {name} must be a positive whole number, not {value!r}")
+
+
+def with_step_budget(config: CurriculumConfig, env_steps: int) -> CurriculumConfig:
+    """Every stage trains exactly ``env_steps`` (``liftpath train --max-env-steps``): its budget
+    and its minimum both become that."""
+    stages = {
+        name: dataclasses.replace(stage, min_env_steps=env_steps, max_env_steps=env_steps)
+        for name, stage in config.stages.items()
+    }
+    return dataclasses.replace(config, stages=stages)
 
 
 def load_config(path: str | Path | None) -> CurriculumConfig:

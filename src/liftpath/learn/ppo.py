@@ -7,7 +7,9 @@ updates, the unit between checkpoints) and ``bc_updates`` (behavioural-cloning w
 
 Two cranes are independent PPO learners (one network each, TowerCrane1 and TowerCrane2, each
 trained on the steps where its crane has a lift), or one shared network (``share_params``).
-Actions are a Gaussian clipped to [-1, 1] by the environment (see ``networks``).
+Actions are a Gaussian clipped to [-1, 1] by the environment (see ``networks``). The batch holds
+``rows`` rows per crane slot; a stage's lanes (``liftpath.learn.lanes``) fill them, so that in C1
+and C2 no network runs on the steps of a crane that does not work.
 """
 
 from __future__ import annotations
@@ -28,19 +30,20 @@ from liftpath.learn import gail as gaillib
 from liftpath.learn import networks as nn
 from liftpath.learn.bc import BCConfig
 from liftpath.learn.gail import GAILConfig
+from liftpath.learn.lanes import LaneParams, Lanes
 
 
 @dataclass(frozen=True)
 class PPOConfig:
     """Every knob of one PPO run (one curriculum stage)."""
 
-    num_envs: int = 256
-    """parallel environments per rollout"""
-    num_steps: int = 64
+    num_envs: int = 2048
+    """parallel environments per rollout (C1 and C2 give each crane half of them)"""
+    num_steps: int = 16
     """control steps each environment runs per rollout (an update sees num_envs x num_steps)"""
-    update_epochs: int = 4
+    update_epochs: int = 2
     """passes over each rollout"""
-    num_minibatches: int = 4
+    num_minibatches: int = 2
     """minibatches each pass is split into"""
     gamma: float = 0.995
     """discount per control step (0.5 s); the lift takes 250-600 steps"""
@@ -110,9 +113,9 @@ class TrainState:
     opt_state: object  # Adam state
     stats: dict  # (n_nets, OBS_SIZE) running observation mean and variance
     ret_stats: dict  # (n,) running variance of the discounted return per crane
-    ret_acc: chex.Array  # (num_envs, n) discounted return so far
-    env_state: EnvState  # (num_envs, ...) environments
-    obs: chex.Array  # (num_envs, n, OBS_SIZE) current observations
+    ret_acc: chex.Array  # (M, n) discounted return so far
+    env_state: tuple  # per lane an EnvState of (M, ...) environments
+    obs: chex.Array  # (M, n, OBS_SIZE) current observations of the crane slots
     key: chex.PRNGKey  # (2,)
     update: chex.Array  # () int32 updates done in this stage
     imitation: dict = field(default_factory=dict)  # demo buffer (n, M, ...), discriminators
@@ -133,13 +136,24 @@ def _merge(stats: dict, x: chex.Array, w: chex.Array) -> dict:
     return {"mean": stats["mean"] + delta * count / total, "var": m2 / total, "count": total}
 
 
-class PPO:
-    """The pieces of a PPO run for one environment configuration (shapes fixed, values free)."""
+def lane_params(params: EnvParams | LaneParams) -> tuple:
+    """Environment parameters per lane (one EnvParams stands for a single lane)."""
+    return (params,) if isinstance(params, EnvParams) else params.lanes
 
-    def __init__(self, config: PPOConfig, env: DualCraneEnv) -> None:
+
+class PPO:
+    """The pieces of a PPO run for one environment configuration (shapes fixed, values free).
+
+    ``env`` is one environment (every crane trains) or a stage's ``Lanes``; the ``params`` of
+    every method are then one EnvParams or the stage's LaneParams."""
+
+    def __init__(self, config: PPOConfig, env: DualCraneEnv | Lanes) -> None:
         self.cfg = config
-        self.env = env
-        self.n = env.n_cranes
+        self.lanes = env if isinstance(env, Lanes) else Lanes.whole(env)
+        self.n = self.lanes.n_slots
+        self.envs_per_lane = self.lanes.per_lane(config.num_envs)
+        self.rows = self.envs_per_lane * config.num_steps
+        """rows of each update's batch per crane slot"""
         self.tx = optax.chain(
             optax.clip_by_global_norm(config.max_grad_norm), optax.adam(config.lr, eps=1e-5)
         )
@@ -152,7 +166,7 @@ class PPO:
     def init(
         self,
         key: chex.PRNGKey,
-        env_params: EnvParams,
+        env_params: EnvParams | LaneParams,
         carry: tuple[dict, dict] | None = None,
         demos: dict | None = None,
     ) -> TrainState:
@@ -175,16 +189,24 @@ class PPO:
                 stats = nn.update_stats(
                     stats, jnp.swapaxes(demos["obs"], 0, 1), jnp.swapaxes(demos["weight"], 0, 1)
                 )
-        obs, env_state = jax.vmap(self.env.reset, in_axes=(0, None))(
-            jax.random.split(k_env, cfg.num_envs), env_params
-        )
+        resets = [
+            jax.vmap(lane.env.reset, in_axes=(0, None))(jax.random.split(k, self.envs_per_lane), p)
+            for lane, p, k in zip(
+                self.lanes.lanes,
+                lane_params(env_params),
+                jax.random.split(k_env, len(self.lanes.lanes)),
+                strict=True,
+            )
+        ]
+        obs = self.lanes.to_slots([o for o, _ in resets])
+        env_state = tuple(s for _, s in resets)
         zeros = jnp.zeros((self.n,), jnp.float32)
         return TrainState(
             nets=nets,
             opt_state=self.tx.init(nets),
             stats=stats,
             ret_stats={"mean": zeros, "var": zeros, "count": zeros + 1e-4},
-            ret_acc=jnp.zeros((cfg.num_envs, self.n), jnp.float32),
+            ret_acc=jnp.zeros((self.envs_per_lane, self.n), jnp.float32),
             env_state=env_state,
             obs=obs,
             key=key,
@@ -201,49 +223,97 @@ class PPO:
 
     # COLLECT TRAJECTORIES
 
-    def _rollout(self, ts: TrainState, env_params: EnvParams, beta: chex.Array, teacher: bool):
+    def _mask(self, env_state: tuple) -> chex.Array:
+        """(M, n) the crane slots that have a lift."""
+        return self.lanes.to_slots(
+            [
+                _active(st, lane.env.n_cranes)
+                for st, lane in zip(env_state, self.lanes.lanes, strict=True)
+            ]
+        )
+
+    def _step_lanes(self, key: chex.PRNGKey, env_state: tuple, action: chex.Array, params: tuple):
+        """Every lane one step with the slots' actions (M, n, 3): the next observations, the
+        states and per slot (M, n) the reward, the end of the lane's episode and its figures."""
+        outs = []
+        keys = jax.random.split(key, len(self.lanes.lanes))
+        for i, (lane, p) in enumerate(zip(self.lanes.lanes, params, strict=True)):
+            step = jax.vmap(lane.env.step, in_axes=(0, 0, 0, None))
+            ks = jax.random.split(keys[i], self.envs_per_lane)
+            outs.append(step(ks, env_state[i], self.lanes.to_lane(i, action), p))
+
+        def per_crane(x: chex.Array, lane: object) -> chex.Array:  # (M,) -> (M, env cranes)
+            return jnp.broadcast_to(x[:, None], (*x.shape, lane.env.n_cranes))
+
+        def slotted(f: object) -> chex.Array:
+            return self.lanes.to_slots(
+                [f(o, lane) for o, lane in zip(outs, self.lanes.lanes, strict=True)]
+            )
+
+        done = slotted(lambda o, lane: per_crane(o[3] | o[4], lane))
+        episode = {
+            "ep_end": done & jnp.array(self.lanes.counts_episodes()),
+            "ep_return": slotted(
+                lambda o, lane: per_crane(jnp.sum(o[5]["episode_return"], -1), lane)
+            ),
+            "ep_length": slotted(lambda o, lane: per_crane(o[5]["episode_length"], lane)),
+            "success": slotted(lambda o, lane: per_crane(o[5]["success"], lane)),
+            "collision": slotted(lambda o, lane: per_crane(o[5]["collision"], lane)),
+        }
+        obs = self.lanes.to_slots([o[0] for o in outs])
+        reward = slotted(lambda o, lane: o[2])
+        return obs, tuple(o[1] for o in outs), reward, done, episode
+
+    def _expert(self, env_state: tuple, params: tuple) -> chex.Array:
+        """The scripted operator's actions (M, n, 3) in every lane."""
+        return self.lanes.to_slots(
+            [
+                jax.vmap(lambda s, p=p: scripted_action(p, s))(st)
+                for st, p in zip(env_state, params, strict=True)
+            ]
+        )
+
+    def _rollout(self, ts: TrainState, env_params: object, beta: chex.Array, teacher: bool):
         cfg = self.cfg
-        step = jax.vmap(self.env.step, in_axes=(0, 0, 0, None))
+        params = lane_params(env_params)
 
         def body(carry: tuple, _: None) -> tuple:
             env_state, obs, ret_acc, ret_stats, key = carry
             key, k_act, k_mix, k_step = jax.random.split(key, 4)
-            mask = _active(env_state, self.n)
+            mask = self._mask(env_state)
             mean, log_std, value = nn.apply(ts.nets, ts.stats, obs)
             action = mean + jnp.exp(log_std) * jax.random.normal(k_act, mean.shape)
             if teacher:
-                expert = jax.vmap(lambda s: scripted_action(env_params, s))(env_state)
-                use = jax.random.uniform(k_mix, (cfg.num_envs, 1, 1)) < beta
+                expert = self._expert(env_state, params)
+                use = jax.random.uniform(k_mix, (self.envs_per_lane, 1, 1)) < beta
                 executed = jnp.where(use, expert, action)
             else:
                 expert = action
                 executed = action
             logp = nn.log_prob(mean, log_std, executed)
-            obs2, env_state2, reward, term, trunc, info = step(
-                jax.random.split(k_step, cfg.num_envs), env_state, executed, env_params
+            obs2, env_state2, reward, done, episode = self._step_lanes(
+                k_step, env_state, executed, params
             )
             if "disc" in ts.imitation:  # GAIL: the discriminator's reward where the crane works
                 bonus = gaillib.gail_reward(cfg.gail, ts.imitation["disc"], ts.stats, obs, executed)
                 working = gaillib.working_steps(mask, obs, ts.imitation["buffer"])
                 reward = gaillib.mix_reward(reward, bonus, working, cfg.gail.strength)
-            done = term | trunc
             ret_acc = ret_acc * cfg.gamma + reward
             ret_stats = _merge(ret_stats, ret_acc, mask.astype(jnp.float32))
-            ret_acc = jnp.where(done[:, None], 0.0, ret_acc)
-            out = {
-                "obs": obs,
-                "action": executed,
-                "expert": expert,
-                "logp": logp,
-                "value": value,
-                "reward": reward,
-                "done": done,
-                "mask": mask,
-                "ep_return": jnp.sum(info["episode_return"], -1),
-                "ep_length": info["episode_length"],
-                "success": info["success"],
-                "collision": info["collision"],
-            }
+            ret_acc = jnp.where(done, 0.0, ret_acc)
+            out = (
+                episode
+                | {
+                    "obs": obs,
+                    "action": executed,
+                    "logp": logp,
+                    "value": value,
+                    "reward": reward,
+                    "done": done,
+                    "mask": mask,
+                }
+                | ({"expert": expert} if teacher else {})
+            )
             return (env_state2, obs2, ret_acc, ret_stats, key), out
 
         key, k_roll = jax.random.split(ts.key)
@@ -266,7 +336,7 @@ class PPO:
 
         def body(carry: tuple, t: dict) -> tuple:
             adv, next_value = carry
-            not_done = 1.0 - t["done"][:, None].astype(jnp.float32)
+            not_done = 1.0 - t["done"].astype(jnp.float32)
             delta = t["reward"] + cfg.gamma * next_value * not_done - t["value"]
             adv = delta + cfg.gamma * cfg.gae_lambda * not_done * adv
             return (adv, t["value"]), adv
@@ -279,7 +349,7 @@ class PPO:
 
     def _epochs(self, ts: TrainState, batch: dict, loss_fn: object, tx: object) -> tuple:
         cfg = self.cfg
-        size = cfg.batch_size
+        size = self.rows
         batch = jax.tree_util.tree_map(lambda x: x.reshape(size, *x.shape[2:]), batch)
         grad_fn = jax.value_and_grad(loss_fn, has_aux=True)
 
@@ -348,15 +418,18 @@ class PPO:
 
     @staticmethod
     def _episode_metrics(traj: dict) -> dict:
-        done = traj["done"].astype(jnp.float32)
+        """Means over the episodes that ended in the rollout."""
+        done = traj["ep_end"].astype(jnp.float32)
         n_done = jnp.sum(done)
         safe = jnp.maximum(n_done, 1.0)
-        return {
-            "episodes": n_done,
-            "return": jnp.sum(traj["ep_return"] * done) / safe,
-            "length": jnp.sum(traj["ep_length"] * done) / safe,
-            "success": jnp.sum(traj["success"] * done) / safe,
-            "collision": jnp.sum(traj["collision"] * done) / safe,
+        return {"episodes": n_done} | {
+            k: jnp.sum(traj[f] * done) / safe
+            for k, f in (
+                ("return", "ep_return"),
+                ("length", "ep_length"),
+                ("success", "success"),
+                ("collision", "collision"),
+            )
         }
 
     def update(self, ts: TrainState, env_params: EnvParams) -> tuple[TrainState, dict]:
@@ -370,7 +443,7 @@ class PPO:
         if "buffer" in ts.imitation and cfg.bc.strength > 0:
             key, k_demo = jax.random.split(ts.key)
             ts = ts.replace(key=key)
-            shape = (cfg.num_steps, cfg.num_envs)
+            shape = (cfg.num_steps, self.envs_per_lane)
             batch |= bclib.sample_rows(ts.imitation["buffer"], k_demo, shape)
             weight = bclib.weight_at(cfg.bc, ts.update.astype(jnp.float32) * cfg.batch_size)
             loss_fn = self._with_bc(weight)
@@ -396,7 +469,7 @@ class PPO:
     def _train_gail(self, ts: TrainState, traj: dict) -> tuple[TrainState, dict]:
         """The discriminators' epochs on this rollout's working steps against demonstrations."""
         cfg = self.cfg
-        size = cfg.batch_size
+        size = self.rows
         working = gaillib.working_steps(traj["mask"], traj["obs"], ts.imitation["buffer"])
         policy = {
             "obs": traj["obs"].reshape(size, self.n, -1),
@@ -456,22 +529,21 @@ class PPO:
         return ts.replace(opt_state=self.tx.init(ts.nets)), metrics
 
 
-def make_train(config: PPOConfig, env_params: EnvParams | None = None) -> object:
-    """A pure ``train(key) -> (TrainState, metrics)`` for ``config`` (jit it whole).
+def make_train(config: PPOConfig) -> object:
+    """A pure ``train(key) -> (TrainState, metrics)`` for ``config`` on the case study (jit it
+    whole), with the stage's lanes (``liftpath.learn.lanes``).
 
     Example::
 
         train = jax.jit(make_train(PPOConfig(total_env_steps=500_000)))
         state, metrics = train(jax.random.PRNGKey(0))
     """
-    from liftpath.env.core import make
+    from liftpath.learn.lanes import stage_lanes
 
-    env, params = make(
-        stage=config.stage, n_tasks=config.n_tasks, seed=config.task_seed, **config.extra
+    lanes, params = stage_lanes(
+        None, config.stage, config.n_tasks, config.task_seed, **config.extra
     )
-    if env_params is not None:
-        params = env_params
-    ppo = PPO(config, env)
+    ppo = PPO(config, lanes)
     n_updates = max(1, config.total_env_steps // config.batch_size)
 
     def train(key: chex.PRNGKey) -> tuple[TrainState, dict]:

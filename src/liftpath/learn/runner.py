@@ -13,6 +13,12 @@ at its end: ``demo_episodes`` episodes of its trained policy on lifts of its own
 ``scripted`` demonstrations are recorded into ``<stage>/scripted_demos.npz`` when the stage
 starts.
 
+Each stage's ``summary.json`` says where its time went: ``wall_s`` (everything: task pools,
+compilation, training, checks, checkpoints, plots), ``train_s`` (inside PPO's update calls),
+``eval_s`` (held-out checks) and ``compile_s`` (JAX tracing and XLA compilation, wherever it
+happened). Held-out checks run every ``eval_every_steps`` environment steps, after a chunk whose
+training episodes met the stage's criterion, and at the stage's end.
+
 Determinism: training advances in chunks of ``updates_per_chunk`` jitted PPO updates, and checks,
 logs and checkpoints happen only between chunks, so a run resumed from a checkpoint computes the
 same chunks on the same states as one left alone and ends with the same result.
@@ -20,10 +26,11 @@ same chunks on the same states as one left alone and ends with the same result.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import json
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -39,6 +46,7 @@ from liftpath.learn.config import STAGE_ORDER, CurriculumConfig, StageConfig, co
 from liftpath.learn.demos import Demos, load_demos, save_demos
 from liftpath.learn.evaluate import episode_runner, network_policy, scripted_policy, summarise
 from liftpath.learn.imitation import demo_buffer, empty_buffer
+from liftpath.learn.lanes import Lanes, stage_lanes
 from liftpath.learn.plots import learning_curve
 from liftpath.learn.policy import save_policy
 from liftpath.learn.ppo import PPO, PPOConfig, TrainState
@@ -85,8 +93,8 @@ class Curriculum:
     def _env(self, stage: str, seed: int, n: int) -> tuple:
         return _make_env(self.config.site, stage, n, seed, self.config.max_steps)
 
-    def _fns(self, ppo: PPO, n_eval: int) -> tuple:
-        return _compiled(ppo.cfg, ppo.env, n_eval, self.config.updates_per_chunk)
+    def _lanes(self, stage: str, seed: int, n: int) -> tuple:
+        return _make_lanes(self.config.site, stage, n, seed, self.config.max_steps)
 
     @classmethod
     def resume(cls, folder: str | Path, report: Reporter | None = None) -> Curriculum:
@@ -141,13 +149,17 @@ class Curriculum:
         writer: SummaryWriter,
     ) -> tuple[dict, tuple]:
         cfg = self.config
-        setup = time.perf_counter()
+        clock = _Clock()
         scfg = cfg.stages.get(stage, StageConfig())
         pcfg = cfg.stage_ppo(stage) if stage in cfg.stages else cfg.ppo
-        env, params = self._env(stage, cfg.task_seed + index, cfg.n_tasks)
-        _, eval_params = self._env(stage, cfg.eval_seed + index, cfg.eval_episodes)
-        ppo = PPO(pcfg, env)
-        chunk_fn, bc_fn, eval_fn, pretrain_fn = self._fns(ppo, cfg.eval_episodes)
+        lanes, params = self._lanes(stage, cfg.task_seed + index, cfg.n_tasks)
+        eval_env, eval_params = self._env(stage, cfg.eval_seed + index, cfg.eval_episodes)
+        ppo = PPO(pcfg, lanes)
+        chunk_fn, bc_fn, eval_fn, pretrain_fn = _compiled(
+            pcfg, lanes, eval_env, cfg.eval_episodes, cfg.updates_per_chunk
+        )
+        check = functools.partial(self._check, scfg=scfg, clock=clock, params=eval_params)
+        check = functools.partial(check, eval_fn=eval_fn)
         key = jax.random.fold_in(jax.random.PRNGKey(cfg.seed), index)
         run = _StageRun(stage=stage, results=results)
         if resumed is None:
@@ -160,56 +172,79 @@ class Curriculum:
                 run.ts, losses = pretrain_fn(run.ts)
                 losses = np.asarray(losses)
                 run.imitation["bc_pretrain_loss"] = [float(losses[0]), float(losses[-1])]
-            start, _ = self._check(run, scfg, eval_fn, eval_params, run.bc_steps)
+            start, _ = check(run, steps=run.bc_steps)
             if "bc_pretrain_loss" in run.imitation:
                 run.imitation["held_out_after_pretrain"] = {
                     k: start[k] for k in ("success", "collision")
                 }
-            run.wall = time.perf_counter() - setup
         else:
             run.ts = resumed["ts"]
-            run.chunk, run.wall, run.bc_steps, run.imitation = (
-                resumed["meta"][k] for k in ("chunk", "wall_s", "bc_steps", "imitation")
+            meta = resumed["meta"]
+            run.chunk, run.bc_steps, run.imitation = (
+                meta[k] for k in ("chunk", "bc_steps", "imitation")
             )
+            clock.add(meta["timing"])
             for k in HISTORY_KEYS:
                 run.history[k] = list(resumed["extra"][f"history/{k}"])
             for k in EVAL_KEYS:
                 run.evals[k] = list(resumed["extra"][f"evals/{k}"])
-            run.best = resumed["best"]
-            run.best_score = tuple(resumed["meta"]["best_score"])
+            run.best, run.best_summary = resumed["best"], meta["best_summary"]
+            run.best_score = tuple(meta["best_score"])
         per_chunk = cfg.updates_per_chunk * pcfg.batch_size
         max_chunks = max(1, -(-(scfg.max_env_steps - run.bc_steps) // per_chunk))
         last_eval = {k: v[-1] for k, v in run.evals.items()} if run.evals["env_steps"] else None
         passed = False
         while run.chunk < max_chunks and not passed:
-            t0 = time.perf_counter()
-            run.ts, metrics = chunk_fn(run.ts, params)
-            metrics = jax.device_get(metrics)
+            with clock.measure("train_s"):
+                run.ts, metrics = chunk_fn(run.ts, params)
+                metrics = jax.device_get(metrics)
             run.chunk += 1
             steps = run.bc_steps + run.chunk * per_chunk
             for u in range(cfg.updates_per_chunk):
                 run.history["env_steps"].append(steps - per_chunk + (u + 1) * pcfg.batch_size)
                 for k in HISTORY_KEYS[1:]:
                     run.history[k].append(float(metrics[k][u]))
-            if run.chunk % cfg.eval_every == 0 or run.chunk == max_chunks:
-                last_eval, passed = self._check(run, scfg, eval_fn, eval_params, steps)
-            run.wall += time.perf_counter() - t0
-            self._log(writer, stage, metrics, steps, last_eval, run.wall, scfg.max_env_steps)
+            if self._check_due(run, scfg, metrics, steps, run.chunk == max_chunks):
+                last_eval, passed = check(run, steps=steps)
+            self._log(writer, stage, metrics, steps, last_eval, clock, scfg.max_env_steps)
             if run.chunk % cfg.checkpoint_every == 0 and not passed and run.chunk < max_chunks:
-                self._save(run, finished=False)
+                self._save(run, clock, finished=False)
         run.passed = passed
         run.steps = run.bc_steps + run.chunk * per_chunk
-        return self._finish(run, scfg, eval_fn, eval_params)
+        return self._finish(run, scfg, clock)
+
+    def _check_due(
+        self, run: _StageRun, scfg: StageConfig, metrics: dict, steps: int, last: bool
+    ) -> bool:
+        """Whether a held-out check follows this chunk: ``eval_every_steps`` since the last one,
+        the stage's last chunk, or training episodes that met the criterion once the stage may
+        end."""
+        since = steps - (run.evals["env_steps"][-1] if run.evals["env_steps"] else 0)
+        ended = np.asarray(metrics["episodes"]).sum()
+        weights = np.asarray(metrics["episodes"]) / max(ended, 1)
+        success = float(np.sum(np.asarray(metrics["success"]) * weights))
+        collision = float(np.sum(np.asarray(metrics["collision"]) * weights))
+        met = ended > 0 and success >= scfg.success and collision <= scfg.max_collision
+        return (
+            last or since >= self.config.eval_every_steps or (met and steps >= scfg.min_env_steps)
+        )
 
     def _check(
-        self, run: _StageRun, scfg: StageConfig, eval_fn: Callable, eval_params: object, steps: int
+        self,
+        run: _StageRun,
+        scfg: StageConfig,
+        clock: _Clock,
+        eval_fn: Callable,
+        params: object,
+        steps: int,
     ) -> tuple[dict, bool]:
         """One held-out success check: its figures, whether the stage may end (it has trained
         ``min_env_steps`` and the best policy so far meets the criterion), and the policy kept
         if it is the best so far (criterion met, then success, then fewer collisions; the earlier
         policy on a tie)."""
         theta = (run.ts.nets, run.ts.stats)
-        summary = summarise(eval_params, jax.device_get(eval_fn(theta, eval_params)))
+        with clock.measure("eval_s"):
+            summary = summarise(params, jax.device_get(eval_fn(theta, params)))
         figures = {
             "env_steps": steps,
             "success": summary["success_rate"],
@@ -225,28 +260,26 @@ class Curriculum:
         )
         score = (float(meets), summary["success_rate"], -summary["collision_rate"])
         if score > run.best_score:
-            run.best, run.best_score = theta, score
+            run.best, run.best_score, run.best_summary = theta, score, summary
         return figures, run.best_score[0] == 1.0 and steps >= scfg.min_env_steps
 
-    def _finish(
-        self, run: _StageRun, scfg: StageConfig, eval_fn: Callable, eval_params: object
-    ) -> tuple[dict, tuple]:
-        """Held-out figures, the stage's policy (the best held-out check's), curve, summary and
+    def _finish(self, run: _StageRun, scfg: StageConfig, clock: _Clock) -> tuple[dict, tuple]:
+        """Held-out figures of the stage's policy (the best held-out check's), curve, summary and
         checkpoint."""
         cfg = self.config
         folder = self.folder / run.stage
-        t0 = time.perf_counter()
-        theta = run.best if run.best is not None else (run.ts.nets, run.ts.stats)
-        final = summarise(eval_params, jax.device_get(eval_fn(theta, eval_params)))
-        run.wall += time.perf_counter() - t0
+        theta = run.best
+        final = run.best_summary
+        timing = clock.figures()
         summary = {
             "stage": run.stage,
             "passed": bool(run.passed),
             "criterion": {"success": scfg.success, "max_collision": scfg.max_collision},
-            "wall_time_s": round(run.wall, 2),
             "env_steps": int(run.steps),
             "bc_env_steps": int(run.bc_steps),
-            "steps_per_second": round(run.steps / max(run.wall, 1e-9), 1),
+            **timing,
+            "steps_per_second": round(run.steps / max(timing["wall_s"], 1e-9), 1),
+            "train_steps_per_second": round(run.steps / max(timing["train_s"], 1e-9), 1),
             "held_out": final,
         }
         if run.imitation:
@@ -255,9 +288,11 @@ class Curriculum:
         save_policy(folder / "policy", *theta, info)
         save_policy(self.folder / "policy", *theta, info)
         learning_curve(folder / "curve.png", run.stage, run.history, run.evals)
-        atomic_write(folder / "summary.json", json.dumps(summary, indent=2) + "\n")
         run.results = dict(run.results) | {run.stage: summary}
-        self._save(run, finished=True)
+        self._save(run, clock, finished=True)
+        summary["wall_s"] = round(clock.figures()["wall_s"], 2)  # plots and checkpoint included
+        summary["steps_per_second"] = round(run.steps / max(summary["wall_s"], 1e-9), 1)
+        atomic_write(folder / "summary.json", json.dumps(summary, indent=2) + "\n")
         self.report({"event": "stage_end", "stage": run.stage, "summary": summary})
         if self._needed_later(run.stage):
             self._record_stage_demos(run.stage, theta)
@@ -349,7 +384,7 @@ class Curriculum:
         metrics: dict,
         steps: int,
         last_eval: dict | None,
-        wall: float,
+        clock: _Clock,
         max_steps: int,
     ) -> None:
         seen = np.asarray(metrics["episodes"]) > 0
@@ -365,8 +400,11 @@ class Curriculum:
             for k, v in last_eval.items():
                 if k != "env_steps" and np.isfinite(v):
                     scalars[f"{stage}/held_out/{k}"] = v
-        sps = steps / max(wall, 1e-9)
+        timing = clock.figures()
+        sps = steps / max(timing["wall_s"], 1e-9)
+        train_sps = steps / max(timing["train_s"], 1e-9)
         scalars[f"{stage}/steps_per_second"] = sps
+        scalars[f"{stage}/train_steps_per_second"] = train_sps
         writer.scalars(steps, scalars)
         self.report(
             {
@@ -375,12 +413,13 @@ class Curriculum:
                 "steps": steps,
                 "max_steps": max_steps,
                 "sps": sps,
+                "train_sps": train_sps,
                 "train": mean,
                 "held_out": last_eval,
             }
         )
 
-    def _save(self, run: _StageRun, finished: bool) -> None:
+    def _save(self, run: _StageRun, clock: _Clock, finished: bool) -> None:
         extra = {f"history/{k}": np.asarray(v, np.float64) for k, v in run.history.items()}
         extra |= {f"evals/{k}": np.asarray(v, np.float64) for k, v in run.evals.items()}
         best = run.best if run.best is not None else (run.ts.nets, run.ts.stats)
@@ -390,12 +429,13 @@ class Curriculum:
             "stages": self.stages,
             "stage": run.stage,
             "chunk": run.chunk,
-            "wall_s": run.wall,
+            "timing": clock.figures(),
             "bc_steps": run.bc_steps,
             "imitation": run.imitation,
             "finished": finished,
             "results": run.results,
             "best_score": list(run.best_score),
+            "best_summary": run.best_summary,
         }
         checkpoint.save(self.folder / "checkpoint.npz", run.ts, meta, extra)
 
@@ -411,11 +451,11 @@ class Curriculum:
             raise LiftpathError(f"{path}: checkpoint is of stage {stage!r}, not of this run")
         index = self.stages.index(stage)
         pcfg = self.config.stage_ppo(stage)
-        env, params = self._env(stage, self.config.task_seed + index, 8)
+        lanes, params = self._lanes(stage, self.config.task_seed + index, self.config.n_tasks)
         demos = None
         if meta.get("imitation", {}).get("demos"):
-            demos = empty_buffer(env.n_cranes, pcfg.demo_buffer)
-        template = PPO(pcfg, env).init(jax.random.PRNGKey(0), params, None, demos)
+            demos = empty_buffer(lanes.n_slots, pcfg.demo_buffer)
+        template = PPO(pcfg, lanes).init(jax.random.PRNGKey(0), params, None, demos)
         ts: TrainState = checkpoint.restore(path, template, arrays)
         ts = jax.tree_util.tree_map(jnp.asarray, ts)
         extra = checkpoint.extras(arrays)
@@ -437,13 +477,73 @@ def _make_env(site: str | None, stage: str, n: int, seed: int, max_steps: int) -
 
 
 @functools.lru_cache(maxsize=16)
-def _compiled(config: PPOConfig, env: DualCraneEnv, n_eval: int, per_chunk: int) -> tuple:
+def _make_lanes(site: str | None, stage: str, n: int, seed: int, max_steps: int) -> tuple:
+    """A stage's training lanes (``liftpath.learn.lanes``), shared by runs in one process."""
+    return stage_lanes(site, stage, n, seed, max_steps=max_steps)
+
+
+@functools.lru_cache(maxsize=16)
+def _compiled(
+    config: PPOConfig, lanes: Lanes, eval_env: DualCraneEnv, n_eval: int, per_chunk: int
+) -> tuple:
     """The jitted chunk, warm start and evaluation of one PPO config (environment values are
     arguments, so stages with the same shapes share one compilation)."""
-    ppo = PPO(config, env)
+    ppo = PPO(config, lanes)
     chunk = jax.jit(lambda ts, p: ppo.updates(ts, p, per_chunk))
     bc = jax.jit(lambda ts, p: ppo.bc_updates(ts, p, config.bc_updates))
-    return chunk, bc, episode_runner(env, network_policy, n_eval), jax.jit(ppo.pretrain)
+    return chunk, bc, episode_runner(eval_env, network_policy, n_eval), jax.jit(ppo.pretrain)
+
+
+COMPILE_EVENTS = (
+    "/jax/core/compile/jaxpr_trace_duration",
+    "/jax/core/compile/jaxpr_to_mlir_module_duration",
+    "/jax/core/compile/backend_compile_duration",
+)
+"""JAX's monitoring events of tracing, lowering and XLA compilation"""
+_compiled_for_s = [0.0]
+"""seconds spent compiling in this process so far"""
+
+
+def _count_compilation(event: str, duration: float, **_: object) -> None:
+    if event in COMPILE_EVENTS:
+        _compiled_for_s[0] += duration
+
+
+jax.monitoring.register_event_duration_secs_listener(_count_compilation)
+
+
+class _Clock:
+    """A stage's wall time, split: time inside named phases, less the JAX compilation that
+    happened in them (counted apart, in ``compile_s``, wherever it happened)."""
+
+    def __init__(self) -> None:
+        self.start = time.perf_counter()
+        self.compile_start = _compiled_for_s[0]
+        self.phases = {"train_s": 0.0, "eval_s": 0.0}
+        self.before = {"wall_s": 0.0, "compile_s": 0.0}
+
+    def add(self, figures: dict) -> None:
+        """Carry on from the figures of an earlier process (a resumed stage)."""
+        for k in self.phases:
+            self.phases[k] += figures[k]
+        for k in self.before:
+            self.before[k] += figures[k]
+
+    @contextlib.contextmanager
+    def measure(self, phase: str) -> Iterator[None]:
+        t0, c0 = time.perf_counter(), _compiled_for_s[0]
+        yield
+        self.phases[phase] += time.perf_counter() - t0 - (_compiled_for_s[0] - c0)
+
+    def figures(self) -> dict:
+        wall = self.before["wall_s"] + time.perf_counter() - self.start
+        compiling = self.before["compile_s"] + _compiled_for_s[0] - self.compile_start
+        return {
+            "wall_s": round(wall, 3),
+            "train_s": round(self.phases["train_s"], 3),
+            "eval_s": round(self.phases["eval_s"], 3),
+            "compile_s": round(compiling, 3),
+        }
 
 
 @dataclass
@@ -454,7 +554,6 @@ class _StageRun:
     results: dict
     ts: TrainState | None = None
     chunk: int = 0
-    wall: float = 0.0
     bc_steps: int = 0
     steps: int = 0
     passed: bool = False
@@ -464,6 +563,8 @@ class _StageRun:
     best: tuple | None = None
     """(nets, stats) of the best held-out check so far: what the stage hands on"""
     best_score: tuple = (-1.0,)
+    best_summary: dict | None = None
+    """the held-out figures of that best policy"""
 
 
 def _num(x: float | None) -> float:
