@@ -12,10 +12,10 @@ updates_per_chunk: 10
 eval_every_steps: 1000000
 checkpoint_every: 4
 ppo:
-  num_envs: 2048        # C1 and C2: 1,024 per crane (one lane each, see docs/training.md)
+  num_envs: 4096        # C1 and C2: 2,048 per crane (one lane each, see docs/training.md)
   num_steps: 16
   update_epochs: 2
-  num_minibatches: 2
+  num_minibatches: 4
   gamma: 0.995
   gae_lambda: 0.95
   clip_eps: 0.2

@@ -16,6 +16,7 @@ module stands at its installed pose and becomes an obstacle for everyone.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import chex
@@ -210,7 +211,36 @@ def make_env(
     max_steps: int = 500,
     clearance_cap: float = 5.0,
 ) -> tuple[DualCraneEnv, EnvParams]:
-    """Compile a site and a task pool: sweep tables, the proofs of what to skip, parameters."""
+    """Compile a site and a task pool: sweep tables, the proofs of what to skip, parameters,
+    and every task's first observation."""
+    env, params = _compile_scene(site, tasks, reward, dt, max_steps, clearance_cap)
+    tasks = params.tasks.replace(start_obs=_first_observations(env, params))
+    return env, params.replace(tasks=tasks, task_table=pack_tasks(tasks))
+
+
+# The jitted functions below take the parameters as arguments, not as constants, so that pools
+# of the same shapes (a stage's training and held-out lifts, the lanes, later runs through the
+# persistent compilation cache) share one compilation.
+
+
+@functools.partial(jax.jit, static_argnums=0)
+def _first_observations(env: DualCraneEnv, params: EnvParams) -> chex.Array:
+    def first(task: chex.Array) -> chex.Array:
+        state = _initial_state(params, task)
+        return env.observe(params, state, env.clearance(params, state))[0]
+
+    return jax.vmap(first)(jnp.arange(params.task_table.shape[0]))
+
+
+def _compile_scene(
+    site: Site,
+    tasks: TaskPool,
+    reward: RewardConfig | None = None,
+    dt: float = 0.5,
+    max_steps: int = 500,
+    clearance_cap: float = 5.0,
+) -> tuple[DualCraneEnv, EnvParams]:
+    """``make_env`` without the first observations."""
     reward = reward or RewardConfig()
     largest = tuple(float(x) for x in np.max(np.asarray(tasks.load_size).reshape(-1, 3), 0))
     modules = np.concatenate([np.asarray(tasks.module_at_pick), np.asarray(tasks.module_at_place)])
@@ -241,14 +271,7 @@ def make_env(
         dt=dt,
         max_steps=max_steps,
     )
-
-    def first_observation(task: chex.Array) -> chex.Array:
-        state = _initial_state(params, task)
-        return env.observe(params, state, env.clearance(params, state))[0]
-
-    start_obs = jax.jit(jax.vmap(first_observation))(jnp.arange(params.task_table.shape[0]))
-    tasks = tasks.replace(start_obs=start_obs)
-    return env, params.replace(tasks=tasks, task_table=pack_tasks(tasks))
+    return env, params
 
 
 def safe_tasks(site: Site, tasks: TaskPool, margin: float = 1.0) -> np.ndarray:
@@ -257,9 +280,13 @@ def safe_tasks(site: Site, tasks: TaskPool, margin: float = 1.0) -> np.ndarray:
     Each start is checked unloaded; then each moving crane at its pick and place configurations,
     loaded, against the others at their starts, with ``margin`` metres to spare between cranes.
     """
-    env, params = make_env(site, tasks)
-    separation = site.rules.min_crane_separation_m + margin
+    env, params = _compile_scene(site, tasks)
+    separation = jnp.float32(site.rules.min_crane_separation_m + margin)
+    return np.asarray(_safe(env, params, separation))
 
+
+@functools.partial(jax.jit, static_argnums=0)
+def _safe(env: DualCraneEnv, params: EnvParams, separation: chex.Array) -> chex.Array:
     def safe(task: chex.Array) -> chex.Array:
         state = _initial_state(params, task)
         t = _task_fields(state)
@@ -274,7 +301,7 @@ def safe_tasks(site: Site, tasks: TaskPool, margin: float = 1.0) -> np.ndarray:
                 ok &= room | ~t.active[k]
         return ok
 
-    return np.asarray(jax.jit(jax.vmap(safe))(jnp.arange(tasks.start_q.shape[0])))
+    return jax.vmap(safe)(jnp.arange(params.task_table.shape[0]))
 
 
 BEARINGS = 180
@@ -292,7 +319,11 @@ def slew_reachable(site: Site, tasks: TaskPool) -> np.ndarray:
     (empty) and the way to the set-down (loaded), one direction of slew passes only such bearings.
     This is a necessary condition, not a plan: a task that passes may still need a detour.
     """
-    env, params = make_env(site, tasks)
+    return np.asarray(_reachable(*_compile_scene(site, tasks)))
+
+
+@functools.partial(jax.jit, static_argnums=0)
+def _reachable(env: DualCraneEnv, params: EnvParams) -> chex.Array:
     bearings = jnp.linspace(-jnp.pi, jnp.pi, BEARINGS, endpoint=False)
 
     def passable(state: EnvState, k: int, loaded: bool) -> chex.Array:
@@ -328,7 +359,7 @@ def slew_reachable(site: Site, tasks: TaskPool) -> np.ndarray:
             )
         return ok
 
-    return np.asarray(jax.jit(jax.vmap(reachable))(jnp.arange(tasks.start_q.shape[0])))
+    return jax.vmap(reachable)(jnp.arange(params.task_table.shape[0]))
 
 
 def make(

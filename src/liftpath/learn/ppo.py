@@ -37,13 +37,13 @@ from liftpath.learn.lanes import LaneParams, Lanes
 class PPOConfig:
     """Every knob of one PPO run (one curriculum stage)."""
 
-    num_envs: int = 2048
+    num_envs: int = 4096
     """parallel environments per rollout (C1 and C2 give each crane half of them)"""
     num_steps: int = 16
     """control steps each environment runs per rollout (an update sees num_envs x num_steps)"""
     update_epochs: int = 2
     """passes over each rollout"""
-    num_minibatches: int = 2
+    num_minibatches: int = 4
     """minibatches each pass is split into"""
     gamma: float = 0.995
     """discount per control step (0.5 s); the lift takes 250-600 steps"""
