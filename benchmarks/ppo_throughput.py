@@ -54,21 +54,24 @@ def table(rows: dict, sb3: dict | None, ppo: object) -> list[str]:
     base = sb3["steps_per_second"] if sb3 else None
     lines = [
         "| learner | stage | env steps | update calls: steps/s | end to end: steps/s "
-        "| wall s (compile, checks) | x Stable-Baselines3 (update calls) |",
-        "|---|---|---:|---:|---:|---:|---:|",
+        "| wall s (compile, checks) | x Stable-Baselines3 (update calls) "
+        "| held-out success / collisions at the end |",
+        "|---|---|---:|---:|---:|---:|---:|---:|",
     ]
     for stage, s in rows.items():
         ratio = f"{s['train_steps_per_second'] / base:,.0f}x" if base else "-"
+        held = s["held_out"]
         lines.append(
             f"| liftpath PPO | {stage.upper()} | {s['env_steps']:,} "
             f"| {s['train_steps_per_second']:,.0f} | {s['steps_per_second']:,.0f} "
-            f"| {s['wall_s']:.1f} ({s['compile_s']:.1f}, {s['eval_s']:.1f}) | {ratio} |"
+            f"| {s['wall_s']:.1f} ({s['compile_s']:.1f}, {s['eval_s']:.1f}) | {ratio} "
+            f"| {held['success_rate']:.1%} / {held['collision_rate']:.1%} |"
         )
     if sb3:
         lines.append(
             f"| Stable-Baselines3 {sb3['sb3_version']} PPO (torch {sb3['torch_version']}) | C1 "
             f"| {sb3['env_steps']:,} | {sb3['steps_per_second']:,.0f} | - "
-            f"| {sb3['wall_s']:.1f} | 1x |"
+            f"| {sb3['wall_s']:.1f} | 1x | - |"
         )
     lines += [
         "",

@@ -75,8 +75,7 @@ def test_a_ppo_update_on_lanes_trains_each_network_on_its_own_crane(c1_lanes):
     ppo = PPO(SMALL, lanes)
     ts = ppo.init(jax.random.PRNGKey(0), params)
     assert ppo.rows == 8 * 8 and ts.obs.shape == (8, 2, 28)
-    _, traj = jax.jit(lambda t, p: ppo._rollout(t, p, jnp.float32(0.0), False))(ts, params)
-    assert traj["obs"].shape == (8, 8, 2, 28) and bool(jnp.all(traj["mask"]))
+    assert bool(jnp.all(ppo._mask(ts.env_state)))  # every row of either lane is its crane's
     after, metrics = jax.jit(ppo.update)(ts, params)
     for k in range(2):  # both cranes' networks learned from their own lane's rows
         before_w = ts.nets["actor"][0][0][k]

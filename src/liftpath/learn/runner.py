@@ -158,8 +158,9 @@ class Curriculum:
         chunk_fn, bc_fn, eval_fn, pretrain_fn = _compiled(
             pcfg, lanes, eval_env, cfg.eval_episodes, cfg.updates_per_chunk
         )
-        check = functools.partial(self._check, scfg=scfg, clock=clock, params=eval_params)
-        check = functools.partial(check, eval_fn=eval_fn)
+        check = functools.partial(
+            self._check, scfg=scfg, clock=clock, eval_fn=eval_fn, params=eval_params
+        )
         key = jax.random.fold_in(jax.random.PRNGKey(cfg.seed), index)
         run = _StageRun(stage=stage, results=results)
         if resumed is None:
