@@ -499,8 +499,10 @@ COMPILE_EVENTS = (
     "/jax/core/compile/jaxpr_trace_duration",
     "/jax/core/compile/jaxpr_to_mlir_module_duration",
     "/jax/core/compile/backend_compile_duration",
+    "/jax/compilation_cache/cache_retrieval_time_sec",
 )
-"""JAX's monitoring events of tracing, lowering and XLA compilation"""
+"""JAX's monitoring events of tracing, lowering, XLA compilation and loading compiled programs
+from the persistent cache"""
 _compiled_for_s = [0.0]
 """seconds spent compiling in this process so far"""
 
