@@ -36,21 +36,12 @@ from liftpath.site.io import site_to_dict
 from liftpath.site.model import Obstacle, Site
 
 
-def _find_models() -> Path | None:
-    """The shared sample models: $LIFTPATH_IFC_DATA, else ../shared/data/ifc beside the checkout."""
-    root = Path(__file__).resolve().parents[1]
-    for folder in (os.environ.get("LIFTPATH_IFC_DATA"), root / ".." / "shared" / "data" / "ifc"):
-        if folder and Path(folder, "duplex.ifc").is_file():
-            return Path(folder).resolve()
-    return None
+def _find_models() -> Path:
+    """The sample models: $LIFTPATH_IFC_DATA if set, else tests/data/ifc (see its README)."""
+    return Path(os.environ.get("LIFTPATH_IFC_DATA") or Path(__file__).parent / "data" / "ifc")
 
 
 DATA = _find_models()
-needs_models = pytest.mark.skipif(
-    DATA is None,
-    reason="the shared sample IFC models are not beside this checkout (../shared/data/ifc); "
-    "set LIFTPATH_IFC_DATA to their folder",
-)
 MODELS = ("duplex.ifc", "AC20-FZK-Haus.ifc", "IfcOpenHouse_IFC4.ifc")
 ROOF_SLAB = "3ThA22djr8AQQ9eQMA5s7I"
 """duplex.ifc's roof slab (storey 'Roof'): the module the duplex lift test sets"""
@@ -101,7 +92,6 @@ def _ifcopenshell_bounds(path: Path) -> tuple[np.ndarray, np.ndarray]:
 # REAL MODELS
 
 
-@needs_models
 @pytest.mark.parametrize("name", MODELS)
 def test_each_real_model_imports_every_building_element_and_storey_ifcopenshell_reports(
     imported, name
@@ -121,7 +111,6 @@ def test_each_real_model_imports_every_building_element_and_storey_ifcopenshell_
     assert [s.elevation for s in numbered] == sorted(s.elevation for s in numbered)
 
 
-@needs_models
 @pytest.mark.parametrize("name", MODELS)
 def test_every_imported_box_lies_inside_the_models_bounding_box(imported, name):
     lo, hi = _ifcopenshell_bounds(DATA / name)
@@ -131,7 +120,6 @@ def test_every_imported_box_lies_inside_the_models_bounding_box(imported, name):
     assert np.all(corners >= lo - 1e-6) and np.all(corners <= hi + 1e-6)
 
 
-@needs_models
 @pytest.mark.parametrize(
     ("name", "storeys"),
     [
@@ -143,7 +131,6 @@ def test_storeys_are_numbered_by_elevation_with_the_ground_storey_as_1(imported,
     assert {s.number: s.name for s in imported[name].model.storeys} == storeys
 
 
-@needs_models
 def test_a_millimetre_model_imports_in_metres(imported):
     result = imported["IfcOpenHouse_IFC4.ifc"]
     assert result.model.length_unit == "millimetre"
@@ -152,7 +139,6 @@ def test_a_millimetre_model_imports_in_metres(imported):
     assert 5.0 < extent.max() < 50.0
 
 
-@needs_models
 @pytest.mark.parametrize("name", MODELS)
 def test_automatic_cranes_stand_outside_the_building_and_together_reach_all_of_it(
     imported, name, tmp_path
@@ -180,7 +166,6 @@ def _plan_overlap(a: Obstacle, b: Obstacle) -> bool:
     return bool(np.all(alo[:2] < bhi[:2]) and np.all(blo[:2] < ahi[:2]))
 
 
-@needs_models
 def test_merging_keeps_every_globalid_and_never_shrinks_what_it_covers(imported):
     result = imported["AC20-FZK-Haus.ifc"]
     merged = [o for o in result.site.obstacles if o.global_id and " " in o.global_id]
@@ -190,7 +175,6 @@ def test_merging_keeps_every_globalid_and_never_shrinks_what_it_covers(imported)
     assert len(result.site.obstacles) < result.boxes
 
 
-@needs_models
 def test_a_lift_on_the_imported_duplex_site_is_checked_by_the_clearance_engine(tmp_path):
     """The duplex's roof slab set as a module on the standing lower storeys.
 
@@ -234,7 +218,6 @@ def test_a_lift_on_the_imported_duplex_site_is_checked_by_the_clearance_engine(t
         assert bool(np.all(result.internal_ok))
 
 
-@needs_models
 def test_built_up_to_leaves_out_the_storeys_above_the_work_front(imported):
     level2_slab = "1hOSvn6df7F8_7GcBWlRrM"
     options = ImportOptions(built_up_to="Level 1", module_ids=(level2_slab,))
@@ -247,7 +230,6 @@ def test_built_up_to_leaves_out_the_storeys_above_the_work_front(imported):
     assert result.left_out == roof and result.boxes == everything - roof - 1
 
 
-@needs_models
 def test_unknown_storeys_and_classes_are_refused_naming_what_exists():
     with pytest.raises(LiftpathError, match=r"--built-up-to 'Level 9'.*1 'Level 1'"):
         site_from_ifc(DATA / "duplex.ifc", ImportOptions(built_up_to="Level 9"))
