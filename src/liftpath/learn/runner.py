@@ -536,16 +536,19 @@ class _Clock:
     def measure(self, phase: str) -> Iterator[None]:
         t0, c0 = time.perf_counter(), _compiled_for_s[0]
         yield
-        self.phases[phase] += time.perf_counter() - t0 - (_compiled_for_s[0] - c0)
+        elapsed = time.perf_counter() - t0
+        # JAX's events may overlap (a trace inside a trace): never count more than elapsed
+        self.phases[phase] += elapsed - min(_compiled_for_s[0] - c0, elapsed)
 
     def figures(self) -> dict:
         wall = self.before["wall_s"] + time.perf_counter() - self.start
         compiling = self.before["compile_s"] + _compiled_for_s[0] - self.compile_start
+        train, evals = self.phases["train_s"], self.phases["eval_s"]
         return {
             "wall_s": round(wall, 3),
-            "train_s": round(self.phases["train_s"], 3),
-            "eval_s": round(self.phases["eval_s"], 3),
-            "compile_s": round(compiling, 3),
+            "train_s": round(train, 3),
+            "eval_s": round(evals, 3),
+            "compile_s": round(min(compiling, wall - train - evals), 3),
         }
 
 
