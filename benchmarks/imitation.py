@@ -72,7 +72,7 @@ def run_stage(config: object, folder: Path, stage: str, init: tuple | None) -> d
     summary["curve"] = {k: extra[f"evals/{k}"].tolist() for k in CURVE_KEYS}
     print(
         f"  {stage} {folder.name}: passed={summary['passed']} steps={summary['env_steps']:,} "
-        f"wall={summary['wall_time_s']:.0f}s held-out success "
+        f"wall={summary['wall_s']:.0f}s held-out success "
         f"{summary['held_out']['success_rate']:.1%}",
         flush=True,
     )
@@ -218,7 +218,7 @@ def table(results: dict) -> list[str]:
                 met = [r for r in runs if r["passed"]]
                 first = [f for r in runs if (f := first_met(r["curve"], stage)) is not None]
                 steps = _median_of([r["env_steps"] for r in met], len(runs))
-                wall = _median_of([r["wall_time_s"] for r in met], len(runs))
+                wall = _median_of([r["wall_s"] for r in met], len(runs))
                 final = statistics.mean(r["held_out"]["success_rate"] for r in runs)
                 collisions = statistics.mean(r["held_out"]["collision_rate"] for r in runs)
                 start = statistics.mean(r["curve"]["success"][0] for r in runs)

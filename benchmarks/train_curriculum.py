@@ -41,8 +41,9 @@ def main() -> None:
         f"end (process start, task pools, compilation, training, held-out checks, checkpoints, "
         f"plots); load average {load:.1f} at the end (the 2 cores are shared).",
         "",
-        "| stage | passed | wall s | env steps | steps/s | held-out success | collision "
-        "| least external m | least internal m | lift time s | / bound |",
+        "| stage | passed | wall s (training, compiling) | env steps | steps/s (in updates) "
+        "| held-out success | collision | least external m | least internal m | lift time s "
+        "| / bound |",
         "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for stage in ("c1", "c2", "c3"):
@@ -56,8 +57,10 @@ def main() -> None:
             return "-" if x is None else f"{x:.{digits}f}"
 
         lines.append(
-            f"| {stage.upper()} | {'yes' if s['passed'] else 'no'} | {s['wall_time_s']:.0f} "
-            f"| {s['env_steps']:,} | {s['steps_per_second']:,.0f} | {h['success_rate']:.1%} "
+            f"| {stage.upper()} | {'yes' if s['passed'] else 'no'} | {s['wall_s']:.0f} "
+            f"({s['train_s']:.0f}, {s['compile_s']:.0f}) | {s['env_steps']:,} "
+            f"| {s['steps_per_second']:,.0f} ({s['train_steps_per_second']:,.0f}) "
+            f"| {h['success_rate']:.1%} "
             f"| {h['collision_rate']:.1%} | {num(h['min_external_clearance_m'])} "
             f"| {num(h['min_internal_clearance_m'])} | {num(h['mean_lift_time_s'], 1)} "
             f"| {num(h['lift_time_ratio'])} |"
