@@ -90,6 +90,15 @@ class Lanes:
                 columns.append(per_lane[src[0]][:, src[1]])
         return jnp.stack(columns, 1)
 
+    def broadcast_to_slots(self, per_lane: list[chex.Array]) -> chex.Array:
+        """Per-lane figures (M,), one per environment, on every slot of their lane (M, n_slots)."""
+        return self.to_slots(
+            [
+                jnp.broadcast_to(x[:, None], (x.shape[0], lane.env.n_cranes))
+                for x, lane in zip(per_lane, self.lanes, strict=True)
+            ]
+        )
+
     def to_lane(self, lane: int, slotted: chex.Array) -> chex.Array:
         """(M, n_slots, ...) as lane ``lane``'s (M, env cranes, ...); zeros for its other
         cranes."""

@@ -242,26 +242,18 @@ class PPO:
             ks = jax.random.split(keys[i], self.envs_per_lane)
             outs.append(step(ks, env_state[i], self.lanes.to_lane(i, action), p))
 
-        def per_crane(x: chex.Array, lane: object) -> chex.Array:  # (M,) -> (M, env cranes)
-            return jnp.broadcast_to(x[:, None], (*x.shape, lane.env.n_cranes))
-
-        def slotted(f: object) -> chex.Array:
-            return self.lanes.to_slots(
-                [f(o, lane) for o, lane in zip(outs, self.lanes.lanes, strict=True)]
-            )
-
-        done = slotted(lambda o, lane: per_crane(o[3] | o[4], lane))
+        each = self.lanes.broadcast_to_slots
+        info = [o[5] for o in outs]
+        done = each([o[3] | o[4] for o in outs])
         episode = {
             "ep_end": done & jnp.array(self.lanes.counts_episodes()),
-            "ep_return": slotted(
-                lambda o, lane: per_crane(jnp.sum(o[5]["episode_return"], -1), lane)
-            ),
-            "ep_length": slotted(lambda o, lane: per_crane(o[5]["episode_length"], lane)),
-            "success": slotted(lambda o, lane: per_crane(o[5]["success"], lane)),
-            "collision": slotted(lambda o, lane: per_crane(o[5]["collision"], lane)),
+            "ep_return": each([jnp.sum(i["episode_return"], -1) for i in info]),
+            "ep_length": each([i["episode_length"] for i in info]),
+            "success": each([i["success"] for i in info]),
+            "collision": each([i["collision"] for i in info]),
         }
         obs = self.lanes.to_slots([o[0] for o in outs])
-        reward = slotted(lambda o, lane: o[2])
+        reward = self.lanes.to_slots([o[2] for o in outs])
         return obs, tuple(o[1] for o in outs), reward, done, episode
 
     def _expert(self, env_state: tuple, params: tuple) -> chex.Array:
