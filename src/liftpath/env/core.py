@@ -210,37 +210,11 @@ def make_env(
     dt: float = 0.5,
     max_steps: int = 500,
     clearance_cap: float = 5.0,
+    first_observations: bool = True,
 ) -> tuple[DualCraneEnv, EnvParams]:
     """Compile a site and a task pool: sweep tables, the proofs of what to skip, parameters,
-    and every task's first observation."""
-    env, params = _compile_scene(site, tasks, reward, dt, max_steps, clearance_cap)
-    tasks = params.tasks.replace(start_obs=_first_observations(env, params))
-    return env, params.replace(tasks=tasks, task_table=pack_tasks(tasks))
-
-
-# The jitted functions below take the parameters as arguments, not as constants, so that pools
-# of the same shapes (a stage's training and held-out lifts, the lanes, later runs through the
-# persistent compilation cache) share one compilation.
-
-
-@functools.partial(jax.jit, static_argnums=0)
-def _first_observations(env: DualCraneEnv, params: EnvParams) -> chex.Array:
-    def first(task: chex.Array) -> chex.Array:
-        state = _initial_state(params, task)
-        return env.observe(params, state, env.clearance(params, state))[0]
-
-    return jax.vmap(first)(jnp.arange(params.task_table.shape[0]))
-
-
-def _compile_scene(
-    site: Site,
-    tasks: TaskPool,
-    reward: RewardConfig | None = None,
-    dt: float = 0.5,
-    max_steps: int = 500,
-    clearance_cap: float = 5.0,
-) -> tuple[DualCraneEnv, EnvParams]:
-    """``make_env`` without the first observations."""
+    and (unless ``first_observations`` is false, for checks that only query clearances) every
+    task's first observation."""
     reward = reward or RewardConfig()
     largest = tuple(float(x) for x in np.max(np.asarray(tasks.load_size).reshape(-1, 3), 0))
     modules = np.concatenate([np.asarray(tasks.module_at_pick), np.asarray(tasks.module_at_place)])
@@ -271,7 +245,24 @@ def _compile_scene(
         dt=dt,
         max_steps=max_steps,
     )
+    if first_observations:
+        tasks = tasks.replace(start_obs=_first_observations(env, params))
+        params = params.replace(tasks=tasks, task_table=pack_tasks(tasks))
     return env, params
+
+
+# The jitted functions below take the parameters as arguments, not as constants, so that pools
+# of the same shapes (a stage's training and held-out lifts, the lanes, later runs through the
+# persistent compilation cache) share one compilation.
+
+
+@functools.partial(jax.jit, static_argnums=0)
+def _first_observations(env: DualCraneEnv, params: EnvParams) -> chex.Array:
+    def first(task: chex.Array) -> chex.Array:
+        state = _initial_state(params, task)
+        return env.observe(params, state, env.clearance(params, state))[0]
+
+    return jax.vmap(first)(jnp.arange(params.task_table.shape[0]))
 
 
 def safe_tasks(site: Site, tasks: TaskPool, margin: float = 1.0) -> np.ndarray:
@@ -280,7 +271,7 @@ def safe_tasks(site: Site, tasks: TaskPool, margin: float = 1.0) -> np.ndarray:
     Each start is checked unloaded; then each moving crane at its pick and place configurations,
     loaded, against the others at their starts, with ``margin`` metres to spare between cranes.
     """
-    env, params = _compile_scene(site, tasks)
+    env, params = make_env(site, tasks, first_observations=False)
     separation = jnp.float32(site.rules.min_crane_separation_m + margin)
     return np.asarray(_safe(env, params, separation))
 
@@ -319,7 +310,7 @@ def slew_reachable(site: Site, tasks: TaskPool) -> np.ndarray:
     (empty) and the way to the set-down (loaded), one direction of slew passes only such bearings.
     This is a necessary condition, not a plan: a task that passes may still need a detour.
     """
-    return np.asarray(_reachable(*_compile_scene(site, tasks)))
+    return np.asarray(_reachable(*make_env(site, tasks, first_observations=False)))
 
 
 @functools.partial(jax.jit, static_argnums=0)
