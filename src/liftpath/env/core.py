@@ -92,6 +92,8 @@ class DualCraneEnv:
         t = _task_fields(state)
         internal, _ = _internal_per_crane(clr, state.q.shape[0])
         error = _error(params, state)
+        goal = _target_hook(state) - hook_position(params.cranes, state.q)
+        time_left = 1.0 - state.t.astype(jnp.float32) / params.max_steps
         direction = nearest_direction(clr.nearest_part, clr.nearest_obstacle)
         obs = observe(
             params.cranes,
@@ -105,6 +107,8 @@ class DualCraneEnv:
             direction,
             internal,
             self.plan.cap,
+            goal,
+            time_left,
         )
         return jnp.where(t.present[:, None], obs, 0.0), error  # absent cranes see nothing
 
@@ -120,13 +124,35 @@ def _initial_state(params: EnvParams, task: chex.Array) -> EnvState:
     return EnvState(
         q=t.start_q,
         v=jnp.zeros((n, 3)),
-        loaded=jnp.zeros((n,), bool),
+        loaded=t.start_loaded,
         done=jnp.zeros((n,), bool),
         task=task,
         task_row=row,
         t=jnp.zeros((), jnp.int32),
         episode_return=jnp.zeros((n,)),
     )
+
+
+def _target_hook(state: EnvState) -> chex.Array:
+    """(n, 3) the hook point each crane makes for: its pick-up point, then its set-down point."""
+    t = _task_fields(state)
+    return jnp.where(state.loaded[:, None], t.place_hook, t.pick_hook)
+
+
+def _way_in(rules: chex.Array, target: chex.Array, hook: chex.Array) -> chex.Array:
+    """(n, 2) the hook's way to its target [m], and its straight distance.
+
+    The way goes in through the approach corridor (rules: its radius and height): outside the
+    corridor's radius, the distance to the corridor's top over the target plus its height. The
+    shaping reward measures progress along it, so that a hook lowered beside its target (where
+    the waiting module or the storey below is in the way) has not come closer.
+    """
+    radius, height = rules[2], rules[3]
+    straight = jnp.linalg.norm(target - hook, axis=-1)
+    outside = jnp.linalg.norm(target[:, :2] - hook[:, :2], axis=-1) > radius
+    top = target.at[:, 2].add(height)
+    around = jnp.linalg.norm(top - hook, axis=-1) + height
+    return jnp.stack([jnp.where(outside, around, straight), straight], -1)
 
 
 def _error(params: EnvParams, state: EnvState) -> chex.Array:
@@ -148,6 +174,9 @@ def _step(env: DualCraneEnv, params: EnvParams, state: EnvState, action: chex.Ar
     action = jnp.where(t.active[:, None], jnp.clip(action, -1.0, 1.0), 0.0)
     q, v = step_motion(params.cranes, state.q, state.v, action, params.dt)
     hook = hook_position(params.cranes, q)
+    target = _target_hook(state)
+    way = _way_in(params.rules, target, hook_position(params.cranes, state.q))
+    next_way = _way_in(params.rules, target, hook)
     working = t.active & ~state.done
     # The slings must be taut to lift: the hook attaches at or above the pick point, never below.
     taut = hook[:, 2] >= t.pick_hook[:, 2] - 1e-3
@@ -180,6 +209,8 @@ def _step(env: DualCraneEnv, params: EnvParams, state: EnvState, action: chex.Ar
         internal_hit,
         t.active,
         params.step_penalty * steps_left,
+        way,
+        next_way,
     )
     reward = jnp.sum(terms, -1)
     terminated = collided | finished

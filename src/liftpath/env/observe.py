@@ -24,8 +24,18 @@ in C1 takes C2 and C3 observations unchanged. Every entry is scaled as below and
 | 24 | it carries its module | 0/1 | 1 |
 | 25 | internal clearance to it, exact up to the cap | m | / cap |
 | 26, 27 | its mast from this mast, in this crane's jib frame | m | / 100 m |
+| 28, 29, 30 | hook to target point (along jib, across, up), coarse | m | tanh(x / 10 m) |
+| 31, 32, 33 | the same, fine | m | tanh(x / 1 m) |
+| 34 | time left to the limit | control steps | / max_steps |
+| 35 | this crane's largest trolley radius | m | / 100 m |
+| 36 | this crane's jib height | m | / 100 m |
 
-The target is the pick-up point until the module is attached, then the set-down point.
+The target is the pick-up point until the module is attached, then the set-down point. Entries
+28-33 give the hook-to-target vector in metres twice: the coarse one steers across the site, the
+fine one resolves the last metre (the 0.3 m release tolerance is 0.005 of entry 8 but 0.29 of
+entry 31). The time left makes the time limit part of the state, so that ending an episode there
+is a true termination (Pardo et al., "Time Limits in Reinforcement Learning", 2018). Entries 35
+and 36 tell one network shared by both cranes which crane it drives.
 """
 
 from __future__ import annotations
@@ -36,9 +46,9 @@ import jax.numpy as jnp
 from liftpath.crane.params import CraneParams
 from liftpath.geometry.kernels import distance_components
 
-OBS_SIZE = 28
+OBS_SIZE = 37
 SITE_SCALE = 100.0
-OBS_LAYOUT = "liftpath-obs/1"
+OBS_LAYOUT = "liftpath-obs/2"
 """the name of the layout above, written into exported policies; a change of layout renames it"""
 OBS_ENTRIES = (
     *("sin_slew", "cos_slew", "trolley", "hook_depth"),
@@ -48,9 +58,18 @@ OBS_ENTRIES = (
     *("other_present", "other_sin_slew", "other_cos_slew", "other_trolley", "other_hook_depth"),
     *("other_slew_error", "other_trolley_error", "other_hook_error", "other_loaded"),
     *("internal_clearance", "other_mast_along", "other_mast_across"),
+    *("goal_along", "goal_across", "goal_up", "goal_along_fine", "goal_across_fine"),
+    *("goal_up_fine", "time_left", "reach", "jib_height"),
 )
 """short names of the entries, in order"""
 
+
+GOAL_COARSE_M = 10.0
+"""[m] scale of the coarse hook-to-target entries"""
+GOAL_FINE_M = 1.0
+"""[m] scale of the fine hook-to-target entries"""
+OTHER_FROM, OTHER_TO = 16, 28
+"""the entries that describe the other crane (zero in C1)"""
 
 STEP = 0.01
 """[m] the finite-difference step of ``nearest_direction``"""
@@ -85,11 +104,14 @@ def observe(
     direction: chex.Array,
     internal: chex.Array,
     cap: float,
+    goal: chex.Array,
+    time_left: chex.Array,
 ) -> chex.Array:
     """Observations (n, OBS_SIZE) for two cranes (or one: then the other block is zero).
 
     error (n, 3) target minus configuration; external (n,) and internal (n,) capped clearances;
-    direction (n, 3) world-frame unit vectors to the nearest obstacle.
+    direction (n, 3) world-frame unit vectors to the nearest obstacle; goal (n, 3) world vectors
+    from the hook to its target point [m]; time_left () the fraction of the time limit left.
     """
     n = q.shape[0]
     phi = q[:, 0]
@@ -117,8 +139,22 @@ def observe(
         ],
         -1,
     )
+    goal_jib = jnp.stack(
+        [goal[:, 0] * c + goal[:, 1] * s, goal[:, 1] * c - goal[:, 0] * s, goal[:, 2]], -1
+    )
+    extra = jnp.concatenate(
+        [
+            jnp.tanh(goal_jib / GOAL_COARSE_M),
+            jnp.tanh(goal_jib / GOAL_FINE_M),
+            jnp.broadcast_to(time_left, (n, 1)),
+            r_max[:, None] / SITE_SCALE,
+            cranes.jib_z[:, None] / SITE_SCALE,
+        ],
+        -1,
+    )
     if n == 1:
-        return jnp.clip(jnp.concatenate([own, jnp.zeros((1, OBS_SIZE - own.shape[1]))], -1), -1, 1)
+        theirs = jnp.zeros((1, OTHER_TO - OTHER_FROM))
+        return jnp.clip(jnp.concatenate([own, theirs, extra], -1), -1.0, 1.0)
     other = jnp.array([1, 0])
     offset = cranes.base[other] - cranes.base
     present_other = present[other].astype(jnp.float32)
@@ -137,4 +173,5 @@ def observe(
         ],
         -1,
     )
-    return jnp.clip(jnp.concatenate([own, theirs * present_other[:, None]], -1), -1.0, 1.0)
+    theirs = theirs * present_other[:, None]
+    return jnp.clip(jnp.concatenate([own, theirs, extra], -1), -1.0, 1.0)

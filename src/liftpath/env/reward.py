@@ -16,10 +16,28 @@ set-down point; φ, r, h errors are target minus current):
 | CR_y | ``-c_time - c_energy * mean(action²)`` | while the lift is not done |
 | DR_T | ``crane_collision`` (-50) minus the step budget | internal clearance under its rule |
 | CR_T | ``-c_internal * (d_recommended_internal - max(d_T, 0))`` | internal d_T under it |
+| CR_p | ``progress * (w - w')`` | the hook's progress [m] along its way in to the target |
+| CR_f | ``fine * (tanh(d / fine_m) - tanh(d' / fine_m))`` | its approach, resolved in the last metre |
 
-**Colliding never pays.** Every per-step penalty is bounded by ``max_step_penalty(config)``; a
-collision also charges that bound for every step left to the time limit. So ending an episode by
-a collision is always worse than any way of carrying on to the limit, whatever the coefficients.
+w and w' are the lengths of the hook's way in to its target (the one it had before the step),
+before and after the step: through the approach corridor over the target (``env.core._way_in``);
+d and d' its straight distances. CR_p and CR_f are differences of a potential, so hovering earns
+nothing: what a lift collects from them is fixed by where it starts and ends, and the fastest lift
+collects it soonest.
+
+**Colliding never pays** with the paper's coefficients. Every per-step penalty is bounded by
+``max_step_penalty(config)``; a collision also charges ``c_budget`` times that bound for every
+step left to the time limit. So ending an episode by a collision is worse than any way of
+carrying on to the limit.
+
+Two presets (``PRESETS``; ``reward:`` in a training config):
+
+- ``paper``: the paper's Tables 1 and 2 (the defaults above; CR_p and CR_f off). Its terms are
+  quadratic in joint-space errors, so within a metre of a target they pay under 1e-3 a step.
+- ``shaped`` (the curriculum's default): the metric approach terms CR_p and CR_f, a pick worth 5
+  and a set-down 10 (25-50x the most a step can earn), a constant 10 for any collision, a cost of
+  0.01 a step while the lift is under way, and small clearance terms. Its scale is fixed (about
+  +20 for a whole lift), so it needs no running normalisation.
 """
 
 from __future__ import annotations
@@ -64,9 +82,43 @@ class RewardConfig:
     """CR_T coefficient [1/m] on how far the internal clearance is under its recommendation"""
     d_recommended_internal: float = 4.0
     """CR_T: internal clearance the cranes are asked to keep [m]"""
+    progress: float = 0.0
+    """CR_p coefficient [1/m] on the hook's approach to its target"""
+    fine: float = 0.0
+    """CR_f coefficient on the approach measured by tanh(d / fine_m)"""
+    fine_m: float = 1.0
+    """CR_f distance scale [m]"""
+    c_budget: float = 1.0
+    """multiple of the step budget (steps left x the largest step penalty) a collision costs"""
 
 
-TERMS = ("dr1", "dr2", "cr1", "cr2", "cr3", "cr_d", "dr_c", "cr_c", "cr_y", "dr_t", "cr_t")
+PRESETS = {
+    "paper": RewardConfig(),
+    "shaped": RewardConfig(
+        pick=5.0,
+        place=10.0,
+        c_slew=0.0,
+        c_trolley=0.0,
+        c_hoist=0.0,
+        near=0.0,
+        collision=-10.0,
+        c_clearance=0.01,
+        c_time=0.01,
+        c_energy=0.0,
+        crane_collision=-10.0,
+        c_internal=0.01,
+        progress=0.1,
+        fine=0.5,
+        c_budget=0.0,
+    ),
+}
+"""the named rewards a training config can choose (``reward: paper`` or ``reward: shaped``)"""
+
+
+TERMS = (
+    *("dr1", "dr2", "cr1", "cr2", "cr3", "cr_d", "dr_c", "cr_c", "cr_y", "dr_t", "cr_t"),
+    *("cr_p", "cr_f"),
+)
 """the reward terms, in the order ``info["reward_terms"]`` reports them"""
 
 
@@ -96,6 +148,8 @@ def reward_terms(
     internal_hit: chex.Array,
     scored: chex.Array,
     step_budget: chex.Array,
+    way: chex.Array,
+    next_way: chex.Array,
 ) -> chex.Array:
     """Every term for every crane, (n, len(TERMS)).
 
@@ -103,7 +157,8 @@ def reward_terms(
     attached/released (n,) events of this step; external (n,) and internal (n,) clearances (each
     crane's least internal clearance, a large number where there is no other crane); *_hit (n,)
     rule breaches; scored (n,) cranes that receive rewards; step_budget () = max_step_penalty x
-    steps left to the time limit.
+    steps left to the time limit; way and next_way (n, 2) the hook's way in to the target it had
+    before the step and its straight distance [m] (``env.core._way_in``), before and after it.
     """
     e_slew, e_trolley, e_hoist = error[:, 0], error[:, 1], error[:, 2]
     on = working.astype(jnp.float32)
@@ -114,6 +169,8 @@ def reward_terms(
     )
     external = jnp.maximum(external, 0.0)  # CR_c and CR_T stop growing at contact:
     internal = jnp.maximum(internal, 0.0)  # beyond it DR_c and DR_T take over
+    budget = cfg.c_budget * step_budget
+    fine = jnp.tanh(way[:, 1] / cfg.fine_m) - jnp.tanh(next_way[:, 1] / cfg.fine_m)
     terms = [
         cfg.pick * attached,
         cfg.place * released,
@@ -121,10 +178,12 @@ def reward_terms(
         -cfg.c_trolley * (e_trolley / 12.0) ** 2 * on,
         -cfg.c_hoist * (e_hoist / 20.0) ** 2 * on,
         cfg.near * near * on,
-        (cfg.collision - step_budget) * external_hit,
+        (cfg.collision - budget) * external_hit,
         -cfg.c_clearance * jnp.maximum(cfg.d_recommended - external, 0.0),
         -(cfg.c_time + cfg.c_energy * jnp.mean(action**2, -1)) * on,
-        (cfg.crane_collision - step_budget) * internal_hit,
+        (cfg.crane_collision - budget) * internal_hit,
         -cfg.c_internal * jnp.maximum(cfg.d_recommended_internal - internal, 0.0),
+        cfg.progress * (way[:, 0] - next_way[:, 0]) * on,
+        cfg.fine * fine * on,
     ]
     return jnp.stack(terms, -1) * scored[:, None]

@@ -27,6 +27,7 @@ class TaskPool:
     active: chex.Array  # (p, n) bool: the crane moves and has a lift
     present: chex.Array  # (p, n) bool: the crane is on site (C1 has one crane only)
     start_obs: chex.Array | None = None  # (p, n, OBS_SIZE) first observation, set by make_env
+    start_loaded: chex.Array | None = None  # (p, n) bool: starts carrying its module (or None)
 
 
 @chex.dataclass(frozen=True)
@@ -70,6 +71,7 @@ def _row_layout(n: int) -> list[tuple[str, tuple[int, ...]]]:
         ("active", (n,)),
         ("present", (n,)),
         ("start_obs", (n, OBS_SIZE)),
+        ("start_loaded", (n,)),
     ]
 
 
@@ -94,4 +96,5 @@ def unpack_task(row: chex.Array, n: int) -> TaskPool:
         start += size
     fields["active"] = fields["active"] > 0.5
     fields["present"] = fields["present"] > 0.5
+    fields["start_loaded"] = fields["start_loaded"] > 0.5
     return TaskPool(**fields)

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import yaml
 
+from liftpath.env.reward import PRESETS
 from liftpath.errors import LiftpathError
 from liftpath.learn.bc import LOSSES, BCConfig
 from liftpath.learn.gail import GAILConfig
@@ -89,6 +90,11 @@ class CurriculumConfig:
     """seed of the held-out lifts (different from task_seed: lifts never trained on)"""
     max_steps: int = 500
     """environment time limit [control steps of 0.5 s]"""
+    reward: str = "shaped"
+    """the training reward: ``shaped`` or ``paper`` (``liftpath.env.reward.PRESETS``)"""
+    mid_lift_starts: float = 0.5
+    """fraction of the training lifts that start part-way along their way, carrying the module
+    from the pick-up on (``liftpath.learn.starts``); held-out lifts always start at the start"""
     updates_per_chunk: int = 10
     """PPO updates per jitted call; checks, logs and checkpoints happen between calls"""
     eval_every_steps: int = 1_000_000
@@ -200,6 +206,10 @@ def _validate(c: CurriculumConfig, where: str) -> None:
             f"{where}: ppo: num_envs must be even (C1 and C2 split them between the cranes) and "
             "num_envs / 2 x num_steps must divide into num_minibatches"
         )
+    if c.reward not in PRESETS:
+        raise LiftpathError(f"{where}: reward must be one of {', '.join(PRESETS)}, not {c.reward!r}")
+    if not 0 <= c.mid_lift_starts <= 1:
+        raise LiftpathError(f"{where}: mid_lift_starts must lie in [0, 1], not {c.mid_lift_starts!r}")
     if not isinstance(c.demo_episodes, int) or c.demo_episodes < 1:
         raise LiftpathError(f"{where}: demo_episodes must be a positive whole number")
     if not c.demo_noise >= 0:

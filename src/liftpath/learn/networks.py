@@ -27,6 +27,8 @@ import chex
 import jax
 import jax.numpy as jnp
 
+from liftpath.env.observe import OTHER_FROM, OTHER_TO
+
 ACTION_SIZE = 3
 VAR_FLOOR = 1e-6
 """observation entries whose running variance is under this are passed through unnormalised"""
@@ -344,13 +346,9 @@ def init_network(
     }
 
 
-OTHER_CRANE_FROM = 16
-"""the observation entries from this one on describe the other crane (``liftpath.env.observe``)"""
-
-
 def _blind_to_other_crane(layers: list) -> list:
     w, b = layers[0]
-    return [(w.at[OTHER_CRANE_FROM:].set(0.0), b), *layers[1:]]
+    return [(w.at[OTHER_FROM:OTHER_TO].set(0.0), b), *layers[1:]]
 
 
 def init_networks(

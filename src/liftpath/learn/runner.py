@@ -39,6 +39,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from liftpath.env.core import DualCraneEnv, make
+from liftpath.env.reward import PRESETS
 from liftpath.errors import LiftpathError
 from liftpath.files import atomic_write
 from liftpath.learn import checkpoint
@@ -50,6 +51,7 @@ from liftpath.learn.lanes import Lanes, stage_lanes
 from liftpath.learn.plots import learning_curve
 from liftpath.learn.policy import save_policy
 from liftpath.learn.ppo import PPO, PPOConfig, TrainState
+from liftpath.learn.starts import along_the_way
 from liftpath.learn.tensorboard import SummaryWriter
 
 HISTORY_KEYS = ("env_steps", "episodes", "return", "length", "success", "collision")
@@ -91,10 +93,12 @@ class Curriculum:
     # SETUP
 
     def _env(self, stage: str, seed: int, n: int) -> tuple:
-        return _make_env(self.config.site, stage, n, seed, self.config.max_steps)
+        c = self.config
+        return _make_env(c.site, stage, n, seed, c.max_steps, c.reward)
 
     def _lanes(self, stage: str, seed: int, n: int) -> tuple:
-        return _make_lanes(self.config.site, stage, n, seed, self.config.max_steps)
+        c = self.config
+        return _make_lanes(c.site, stage, n, seed, c.max_steps, c.reward, c.mid_lift_starts)
 
     @classmethod
     def resume(cls, folder: str | Path, report: Reporter | None = None) -> Curriculum:
@@ -472,15 +476,28 @@ class Curriculum:
 
 
 @functools.lru_cache(maxsize=16)
-def _make_env(site: str | None, stage: str, n: int, seed: int, max_steps: int) -> tuple:
+def _make_env(
+    site: str | None, stage: str, n: int, seed: int, max_steps: int, reward: str
+) -> tuple:
     """Environments are immutable: runs in one process share them."""
-    return make(site=site, stage=stage, n_tasks=n, seed=seed, max_steps=max_steps)
+    return make(
+        site=site, stage=stage, n_tasks=n, seed=seed, max_steps=max_steps, reward=PRESETS[reward]
+    )
 
 
 @functools.lru_cache(maxsize=16)
-def _make_lanes(site: str | None, stage: str, n: int, seed: int, max_steps: int) -> tuple:
-    """A stage's training lanes (``liftpath.learn.lanes``), shared by runs in one process."""
-    return stage_lanes(site, stage, n, seed, max_steps=max_steps)
+def _make_lanes(
+    site: str | None, stage: str, n: int, seed: int, max_steps: int, reward: str, starts: float
+) -> tuple:
+    """A stage's training lanes (``liftpath.learn.lanes``) with ``starts`` of their lifts
+    starting part-way (``liftpath.learn.starts``), shared by runs in one process."""
+    lanes, params = stage_lanes(site, stage, n, seed, max_steps=max_steps, reward=PRESETS[reward])
+    keys = jax.random.split(jax.random.PRNGKey(seed), len(lanes.lanes))
+    moved = tuple(
+        along_the_way(lane.env, p, starts, k)
+        for lane, p, k in zip(lanes.lanes, params.lanes, keys, strict=True)
+    )
+    return lanes, params.replace(lanes=moved)
 
 
 @functools.lru_cache(maxsize=16)
