@@ -8,6 +8,8 @@ task_seed: 0
 eval_episodes: 256    # held-out lifts of each success check
 eval_seed: 1000003
 max_steps: 500        # 250 s of crane time
+reward: paper         # the paper's Tables 1-2 (configs/plain.yaml: the shaped reward)
+mid_lift_starts: 0.0  # every training lift starts at its start
 updates_per_chunk: 10
 eval_every_steps: 1000000
 checkpoint_every: 4

@@ -1,4 +1,16 @@
-# The default curriculum with the plain network: no scripted operator inside the policy
-# (residual: false), PPO from scratch. Everything else as configs/default.yaml.
+# The plain network (no scripted operator inside the policy, residual: false) learning C1 by PPO
+# from scratch, without demonstrations: the learning design of docs/training.md ("Learning from
+# scratch"). Everything not set here is as configs/default.yaml.
+reward: shaped          # progress along the way in, a bounded fine term, fixed scale
+mid_lift_starts: 0.5    # half the training lifts start part-way along their way
 ppo:
   residual: false
+  normalize_reward: false   # the shaped reward has a fixed scale
+  init_log_std: -0.5        # sigma 0.6: exploration that reaches the pick-up point
+  ent_coef: 0.0             # 0.01 kept the hook hovering over the pick-up point
+  num_envs: 2048            # 65,536 steps an update, as the default ...
+  num_steps: 32
+  update_epochs: 4          # ... but 64 gradient steps an update instead of 8
+  num_minibatches: 16
+stages:
+  c1: {success: 0.99, max_collision: 0.0, min_env_steps: 300000, max_env_steps: 20000000}

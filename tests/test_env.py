@@ -10,8 +10,9 @@ import pytest
 
 import liftpath.env as lenv
 from liftpath.crane.kinematics import inverse_kinematics
-from liftpath.env.core import _initial_state
-from liftpath.env.reward import TERMS, RewardConfig, max_step_penalty, reward_terms
+from liftpath.env.core import _initial_state, _way_in
+from liftpath.env.observe import OTHER_FROM, OTHER_TO
+from liftpath.env.reward import PRESETS, TERMS, RewardConfig, max_step_penalty, reward_terms
 from liftpath.env.scripted import scripted_action
 
 
@@ -159,9 +160,12 @@ def terms_for(**overrides):
         internal_hit=jnp.array([False, False]),
         scored=jnp.array([True, True]),
         step_budget=jnp.array(100.0),
+        way=jnp.full((2, 2), 10.0),
+        next_way=jnp.full((2, 2), 10.0),
     )
+    config = overrides.pop("config", RewardConfig())
     args.update(overrides)
-    return dict(zip(TERMS, np.asarray(reward_terms(RewardConfig(), **args))[0], strict=True))
+    return dict(zip(TERMS, np.asarray(reward_terms(config, **args))[0], strict=True))
 
 
 def test_dr1_and_dr2_reward_pick_up_and_set_down():
@@ -252,7 +256,7 @@ def test_c1_has_one_crane_on_site_and_c2_parks_the_other():
     assert np.all(np.asarray(p1.tasks.present).sum(-1) == 1)
     assert np.all(np.asarray(p2.tasks.present).all(-1))
     assert np.all(np.asarray(p2.tasks.active).sum(-1) == 1)
-    assert np.all(np.asarray(p1.tasks.start_obs)[..., 16:] == 0)
+    assert np.all(np.asarray(p1.tasks.start_obs)[..., OTHER_FROM:OTHER_TO] == 0)
 
 
 def test_gymnasium_check_env_passes_with_warnings_as_errors():
@@ -304,3 +308,28 @@ def test_the_direction_to_the_nearest_obstacle_points_at_it():
     np.testing.assert_allclose(direction[0], [1, 0, 0], atol=1e-3)
     gap = np.array([2.0, 2.0, 8.0])  # corner to corner
     np.testing.assert_allclose(direction[1], gap / np.linalg.norm(gap), atol=1e-2)
+
+
+def test_the_shaped_reward_pays_progress_along_the_way_in_and_the_last_metre():
+    shaped = PRESETS["shaped"]
+    way = jnp.array([[12.0, 0.8], [5.0, 5.0]])
+    t = terms_for(config=shaped, way=way, next_way=way.at[0].set(jnp.array([11.0, 0.3])))
+    assert t["cr_p"] == pytest.approx(shaped.progress * 1.0)
+    assert t["cr_f"] == pytest.approx(shaped.fine * (np.tanh(0.8) - np.tanh(0.3)), rel=1e-5)
+    assert terms_for(way=way, next_way=way * 0.5)["cr_p"] == 0  # the paper's reward has neither
+
+
+def test_a_collision_costs_the_shaped_reward_a_constant():
+    hit = terms_for(config=PRESETS["shaped"], external_hit=jnp.array([True, False]))
+    assert hit["dr_c"] == PRESETS["shaped"].collision
+
+
+def test_the_way_in_goes_through_the_approach_corridor():
+    rules = jnp.array([0.6, 2.0, 0.5, 4.0, 0.0])
+    target = jnp.array([[0.0, 0.0, 10.0]])
+    beside = jnp.array([[3.0, 0.0, 10.0]])  # level with the target, 3 m off: round by the top
+    way, straight = np.asarray(_way_in(rules, target, beside))[0]
+    assert straight == pytest.approx(3.0)
+    assert way == pytest.approx(5.0 + 4.0)
+    above = jnp.array([[0.2, 0.0, 16.0]])  # inside the corridor: straight down
+    assert np.asarray(_way_in(rules, target, above))[0, 0] == pytest.approx(np.hypot(0.2, 6.0))

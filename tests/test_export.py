@@ -13,7 +13,7 @@ import pytest
 
 import liftpath.env as lenv
 from conftest import run_cli
-from liftpath.env.observe import OBS_ENTRIES, OBS_LAYOUT
+from liftpath.env.observe import OBS_ENTRIES, OBS_LAYOUT, OBS_SIZE
 from liftpath.env.scripted import scripted_action
 from liftpath.learn import networks as nn
 from liftpath.learn.export import FORMAT, SIDECAR, export_onnx, sample_observations
@@ -27,7 +27,7 @@ CRANES = ("TowerCrane1", "TowerCrane2")
 
 @pytest.fixture(scope="module")
 def rollout_obs():
-    """Every observation (steps, 2, 28) of the scripted operator lifting both case-study modules."""
+    """Every observation (steps, 2, OBS_SIZE) of the scripted operator lifting both modules."""
     env, params = lenv.make(stage="c3", tasks="casestudy")
     step = jax.jit(env.step_no_reset)
     obs, state = env.reset(jax.random.PRNGKey(0), params)
@@ -42,7 +42,7 @@ def rollout_obs():
 
 @pytest.fixture(scope="module")
 def observations(rollout_obs):
-    """(n, 2, 28): 10,000 random observations per crane, then the rollout's."""
+    """(n, 2, OBS_SIZE): 10,000 random observations per crane, then the rollout's."""
     rng = np.random.default_rng(7)
     random = np.stack([sample_observations(rng, N), sample_observations(rng, N)], 1)
     return np.concatenate([random, rollout_obs.astype(np.float32)])
@@ -54,13 +54,15 @@ def shared(tmp_path_factory):
     saved as a policy folder and exported to ONNX."""
     _, params = lenv.make(stage="c3", tasks="casestudy")
     prior = nn.prior_constants(params.cranes)
-    nets = nn.init_networks(jax.random.PRNGKey(3), 1, 28, (32, 32), -0.5, prior)
+    nets = nn.init_networks(jax.random.PRNGKey(3), 1, OBS_SIZE, (32, 32), -0.5, prior)
     w, b = nets["actor"][-1]
     nets["actor"][-1] = (w * 80.0, b + 0.1)
     rng = np.random.default_rng(0)
     stats = {
-        "mean": rng.uniform(-0.3, 0.3, (1, 28)).astype(np.float32),
-        "var": np.where(rng.random((1, 28)) < 0.2, 1e-8, rng.uniform(0.01, 0.5, (1, 28))),
+        "mean": rng.uniform(-0.3, 0.3, (1, OBS_SIZE)).astype(np.float32),
+        "var": np.where(
+            rng.random((1, OBS_SIZE)) < 0.2, 1e-8, rng.uniform(0.01, 0.5, (1, OBS_SIZE))
+        ),
         "count": np.full((1,), 500.0, np.float32),
     }
     stats["var"] = stats["var"].astype(np.float32)
@@ -139,7 +141,7 @@ def test_the_models_pass_the_onnx_checker_with_a_dynamic_batch(shared, where):
         dims = [
             [d.dim_param or d.dim_value for d in v.type.tensor_type.shape.dim] for v in (inp, outp)
         ]
-        assert (inp.name, outp.name, dims) == ("obs", "action", [["batch", 28], ["batch", 3]])
+        assert (inp.name, outp.name, dims) == ("obs", "action", [["batch", OBS_SIZE], ["batch", 3]])
         assert {p.key: p.value for p in model.metadata_props} == {"format": FORMAT, "crane": name}
 
 
@@ -152,10 +154,10 @@ def test_the_sidecar_describes_layout_scaling_site_stage_and_source(shared):
     assert sidecar["files"] == {n: f"{n}.onnx" for n in CRANES}
     assert sidecar["observation"] == {
         "layout": OBS_LAYOUT,
-        "size": 28,
+        "size": OBS_SIZE,
         "entries": list(OBS_ENTRIES),
     }
-    assert sidecar["input"] == {"name": "obs", "shape": ["batch", 28], "dtype": "float32"}
+    assert sidecar["input"] == {"name": "obs", "shape": ["batch", OBS_SIZE], "dtype": "float32"}
     assert sidecar["action"]["entries"] == ["slew", "trolley", "hoist"]
     assert sidecar["action"]["range"] == [-1.0, 1.0]
     nets, _, _ = load_policy(folder)
@@ -251,7 +253,7 @@ def _plan(monkeypatch, capsys, tmp_path, folder):
     "change, message",
     [
         (
-            {"observation": {"layout": "other-obs/2", "size": 28}},
+            {"observation": {"layout": "other-obs/2", "size": OBS_SIZE}},
             "observation: the policy observes 'other-obs/2'",
         ),
         ({"observation": {"layout": OBS_LAYOUT, "size": 30}}, "of size 30, liftpath gives"),

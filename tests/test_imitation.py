@@ -10,6 +10,7 @@ import pytest
 
 import liftpath.env as lenv
 from conftest import run_cli
+from liftpath.env.observe import OBS_SIZE
 from liftpath.errors import LiftpathError
 from liftpath.learn import gail
 from liftpath.learn.config import config_from_dict
@@ -25,7 +26,7 @@ def synthetic_demos(rows=40, seed=0):
     rng = np.random.default_rng(seed)
     episode = np.repeat(np.arange(4), rows // 4)
     arrays = {
-        "obs": rng.uniform(-1, 1, (rows, 28)),
+        "obs": rng.uniform(-1, 1, (rows, OBS_SIZE)),
         "action": rng.uniform(-1, 1, (rows, 3)),
         "crane": episode % 2,
         "episode": episode,

@@ -17,7 +17,7 @@ set-down point; φ, r, h errors are target minus current):
 | DR_T | ``crane_collision`` (-50) minus the step budget | internal clearance under its rule |
 | CR_T | ``-c_internal * (d_recommended_internal - max(d_T, 0))`` | internal d_T under it |
 | CR_p | ``progress * (w - w')`` | the hook's progress [m] along its way in to the target |
-| CR_f | ``fine * (tanh(d / fine_m) - tanh(d' / fine_m))`` | its approach, resolved in the last metre |
+| CR_f | ``fine * (tanh(d / fine_m) - tanh(d' / fine_m))`` | its approach, resolved near it |
 
 w and w' are the lengths of the hook's way in to its target (the one it had before the step),
 before and after the step: through the approach corridor over the target (``env.core._way_in``);

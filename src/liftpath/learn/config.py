@@ -90,9 +90,9 @@ class CurriculumConfig:
     """seed of the held-out lifts (different from task_seed: lifts never trained on)"""
     max_steps: int = 500
     """environment time limit [control steps of 0.5 s]"""
-    reward: str = "shaped"
-    """the training reward: ``shaped`` or ``paper`` (``liftpath.env.reward.PRESETS``)"""
-    mid_lift_starts: float = 0.5
+    reward: str = "paper"
+    """the training reward: ``paper`` or ``shaped`` (``liftpath.env.reward.PRESETS``)"""
+    mid_lift_starts: float = 0.0
     """fraction of the training lifts that start part-way along their way, carrying the module
     from the pick-up on (``liftpath.learn.starts``); held-out lifts always start at the start"""
     updates_per_chunk: int = 10
@@ -207,9 +207,10 @@ def _validate(c: CurriculumConfig, where: str) -> None:
             "num_envs / 2 x num_steps must divide into num_minibatches"
         )
     if c.reward not in PRESETS:
-        raise LiftpathError(f"{where}: reward must be one of {', '.join(PRESETS)}, not {c.reward!r}")
+        names = ", ".join(PRESETS)
+        raise LiftpathError(f"{where}: reward must be one of {names}, not {c.reward!r}")
     if not 0 <= c.mid_lift_starts <= 1:
-        raise LiftpathError(f"{where}: mid_lift_starts must lie in [0, 1], not {c.mid_lift_starts!r}")
+        raise LiftpathError(f"{where}: mid_lift_starts must be in [0, 1], not {c.mid_lift_starts}")
     if not isinstance(c.demo_episodes, int) or c.demo_episodes < 1:
         raise LiftpathError(f"{where}: demo_episodes must be a positive whole number")
     if not c.demo_noise >= 0:

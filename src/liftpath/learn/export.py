@@ -22,7 +22,13 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from liftpath.env.observe import OBS_ENTRIES, OBS_LAYOUT, OBS_SIZE
+from liftpath.env.observe import (
+    GOAL_COARSE_M,
+    GOAL_FINE_M,
+    OBS_ENTRIES,
+    OBS_LAYOUT,
+    OBS_SIZE,
+)
 from liftpath.errors import LiftpathError
 from liftpath.files import atomic_write
 from liftpath.learn import networks as nn
@@ -44,7 +50,8 @@ def n_cranes(nets: dict) -> int:
 
 
 def crane_action(nets: dict, stats: dict, k: int) -> Callable[[jax.Array], jax.Array]:
-    """Crane ``k``'s deterministic action (..., 3) as a function of its observations (..., 28).
+    """Crane ``k``'s deterministic action (..., 3) as a function of its observations
+    (..., OBS_SIZE).
 
     With one shared network every crane uses it, with its own prior constants.
     """
@@ -62,7 +69,7 @@ def crane_action(nets: dict, stats: dict, k: int) -> Callable[[jax.Array], jax.A
 
 
 def sample_observations(rng: np.random.Generator, n: int) -> np.ndarray:
-    """``n`` observations (n, 28) float32 over the ranges the environment produces.
+    """``n`` observations (n, OBS_SIZE) float32 over the ranges the environment produces.
 
     Errors to the target are log-uniform from 1e-4 to 1 (scaled), so that the gate, the plan
     tolerance and the set-down are all met often; the other crane stands anywhere within 70 m
@@ -80,7 +87,10 @@ def sample_observations(rng: np.random.Generator, n: int) -> np.ndarray:
     theirs = [flag[:, 2], np.sin(other), np.cos(other), u(0.05, 1, n), u(0, 1, n)]
     theirs += [*u(-1, 1, (3, n)), flag[:, 3], u(-0.2, 1, n)]
     theirs += [mast * np.cos(bearing), mast * np.sin(bearing)]
-    obs = np.stack(own + [t * flag[:, 2] for t in theirs], 1)
+    goal = rng.choice([-1.0, 1.0], (n, 3)) * 10.0 ** u(-2.0, 1.7, (n, 3))  # [m], 1 cm to 50 m
+    extra = [*np.tanh(goal.T / GOAL_COARSE_M), *np.tanh(goal.T / GOAL_FINE_M), u(0, 1, n)]
+    extra += [u(0.2, 0.6, n), u(0.2, 0.6, n)]  # reach and jib height / 100 m
+    obs = np.stack(own + [t * flag[:, 2] for t in theirs] + extra, 1)
     return np.clip(obs, -1.0, 1.0).astype(np.float32)
 
 
@@ -111,7 +121,8 @@ def export_onnx(policy: str | Path, out: str | Path) -> dict:
 
 
 def trace_model(act: Callable[[jax.Array], jax.Array], name: str) -> bytes:
-    """The serialised ONNX model of ``act`` (batch, 28) -> (batch, 3), checked by onnx.checker."""
+    """The serialised ONNX model of ``act`` (batch, OBS_SIZE) -> (batch, 3), checked by
+    onnx.checker."""
     try:
         import onnx
         from jax2onnx import to_onnx

@@ -13,7 +13,7 @@ from pathlib import Path
 import jax
 import jax.numpy as jnp
 
-from liftpath.env.observe import OBS_SIZE
+from liftpath.env.observe import OBS_LAYOUT, OBS_SIZE
 from liftpath.errors import LiftpathError
 from liftpath.files import atomic_write
 from liftpath.learn import checkpoint
@@ -32,7 +32,7 @@ def save_policy(folder: str | Path, nets: dict, stats: dict, info: dict) -> Path
         "format": FORMAT,
         "networks": list(CRANE_NAMES[:n_nets]) if n_nets == 2 else ["shared"],
         "obs_size": OBS_SIZE,
-        "obs_layout": "liftpath.env.observe (28 entries, the other-crane block zero in C1)",
+        "obs_layout": f"{OBS_LAYOUT} (liftpath.env.observe; the other-crane block zero in C1)",
         "hidden": hidden,
         "activation": "tanh",
         "residual": "prior" in nets,
@@ -65,6 +65,11 @@ def load_policy(folder: str | Path) -> tuple[dict, dict, dict]:
     meta, arrays = checkpoint.read(path)
     if meta.get("format") != FORMAT:
         raise LiftpathError(f"{path}: not a {FORMAT} file")
+    if meta.get("obs_size") != OBS_SIZE:
+        raise LiftpathError(
+            f"{path}: the policy reads {meta.get('obs_size')} observation entries, liftpath gives "
+            f"{OBS_SIZE} ({OBS_LAYOUT}); retrain it"
+        )
     n_nets = len(meta["networks"])
     prior = None
     if meta["residual"]:

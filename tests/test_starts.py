@@ -1,0 +1,54 @@
+"""Lifts that start part-way along their way (the start-state curriculum)."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from liftpath.env.core import _initial_state, _task_fields, make
+from liftpath.env.scripted import scripted_action
+from liftpath.learn.starts import along_the_way
+
+
+def _starts(env, params):
+    states = jax.vmap(lambda i: _initial_state(params, i))(jnp.arange(params.task_table.shape[0]))
+    return states, np.asarray(jax.vmap(lambda s: _task_fields(s).active)(states))
+
+
+def test_moved_starts_keep_the_rules_and_carry_the_module_after_the_pick_up():
+    env, params = make(stage="c1", n_tasks=48, seed=5)
+    moved = along_the_way(env, params, 1.0, jax.random.PRNGKey(0))
+    states, active = _starts(env, moved)
+    loaded = np.asarray(states.loaded)
+    assert loaded[active].mean() > 0.3  # three legs of five carry the module
+    assert not loaded[~active].any()
+    clr = jax.vmap(lambda s: env.clearance(moved, s))(states)
+    present = np.asarray(jax.vmap(lambda s: _task_fields(s).present)(states))
+    assert np.all(np.asarray(clr.external_ok) | ~present)
+    # the stored first observations are the moved states' own
+    first = jax.vmap(lambda s: env.observe(moved, s, env.clearance(moved, s))[0])(states)
+    np.testing.assert_allclose(moved.tasks.start_obs, first, atol=1e-4)  # 1 cm differences
+    assert np.asarray(moved.tasks.start_obs[..., 10])[active].mean() > 0.3  # "carries" entry
+
+
+def test_no_moved_starts_leaves_the_pool_as_it_was():
+    env, params = make(stage="c1", n_tasks=8, seed=5)
+    assert along_the_way(env, params, 0.0, jax.random.PRNGKey(0)) is params
+    half = along_the_way(env, params, 0.5, jax.random.PRNGKey(0))
+    same = np.all(np.asarray(half.tasks.start_q) == np.asarray(params.tasks.start_q), (1, 2))
+    assert 0 < same.sum() < 8
+
+
+def test_the_scripted_operator_finishes_lifts_from_moved_starts():
+    env, params = make(stage="c1", n_tasks=16, seed=9)
+    moved = along_the_way(env, params, 1.0, jax.random.PRNGKey(1))
+    states, _ = _starts(env, moved)
+    step = jax.jit(jax.vmap(env.step_no_reset, in_axes=(0, 0, None)))
+    over = success = np.zeros(16, bool)
+    for _ in range(moved.max_steps):
+        action = jax.vmap(lambda s: scripted_action(moved, s))(states)
+        _, states, _, term, trunc, info = step(states, action, moved)
+        success = success | (~over & np.asarray(info["success"]))
+        over = over | np.asarray(term | trunc)
+        if over.all():
+            break
+    assert success.all()
