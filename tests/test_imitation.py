@@ -81,9 +81,11 @@ def test_a_dataset_with_the_wrong_observation_layout_is_refused_in_one_line(
     path = _write(tmp_path / "old.npz", arrays, demos.meta | {"obs_size": 20})
     code, out, err = run_cli(monkeypatch, capsys, "demos", "info", str(path))
     assert code == 2 and out == ""
-    assert err.count("\n") == 1 and "old.npz" in err and "size 20" in err and "28" in err
-    path = _write(tmp_path / "lies.npz", arrays, demos.meta)  # the header says 28, the array not
-    with pytest.raises(LiftpathError, match=r"'obs' has shape \[40, 20\], expected \[40, 28\]"):
+    assert err.count("\n") == 1 and "old.npz" in err and "size 20" in err and str(OBS_SIZE) in err
+    path = _write(tmp_path / "lies.npz", arrays, demos.meta)  # header and array disagree
+    with pytest.raises(
+        LiftpathError, match=rf"'obs' has shape \[40, 20\], expected \[40, {OBS_SIZE}\]"
+    ):
         load_demos(path)
 
 
@@ -138,7 +140,7 @@ def test_behavioural_cloning_of_the_scripted_operator_does_the_c1_lift(
         hidden=(64, 64),
         residual=False,
         demo_buffer=16384,
-        bc=dataclasses.replace(PPOConfig().bc, pretrain_steps=10_000, batch_size=256),
+        bc=dataclasses.replace(PPOConfig().bc, pretrain_steps=20_000, batch_size=256),
     )
     ppo = PPO(config, env)
     buffer = demo_buffer([scripted_demos, scripted_demos], config.demo_buffer)
@@ -165,7 +167,11 @@ def test_the_discriminator_separates_expert_from_random_pairs(scripted_demos):
 
     disc = gail.init_discriminators(jax.random.PRNGKey(0), config, 2)
     state = {"disc": disc, "disc_opt": gail.optimizer(config).init(disc)}
-    stats = {"mean": jnp.zeros((2, 28)), "var": jnp.zeros((2, 28)), "count": jnp.ones(2)}
+    stats = {
+        "mean": jnp.zeros((2, OBS_SIZE)),
+        "var": jnp.zeros((2, OBS_SIZE)),
+        "count": jnp.ones(2),
+    }
     train = jax.jit(lambda s, p, k: gail.train_discriminators(config, s, stats, p, buffer, k, 4))
     for i in range(20):
         state, _ = train(state, random_pairs(2048), jax.random.PRNGKey(i))
@@ -262,7 +268,7 @@ def test_planner_demos_drive_the_environment_to_the_lift(site):
         obs, state, *_, info = step(state, action, params)
         if i + 1 < len(demos):
             np.testing.assert_allclose(demos.obs[i + 1], np.asarray(obs)[k], atol=1e-5)
-        assert obs_before.shape == (28,)
+        assert obs_before.shape == (OBS_SIZE,)
     assert bool(info["success"])
 
 
