@@ -34,10 +34,10 @@ Two presets (``PRESETS``; ``reward:`` in a training config):
 
 - ``paper``: the paper's Tables 1 and 2 (the defaults above; CR_p and CR_f off). Its terms are
   quadratic in joint-space errors, so within a metre of a target they pay under 1e-3 a step.
-- ``shaped`` (the curriculum's default): the metric approach terms CR_p and CR_f, a pick worth 5
-  and a set-down 10 (25-50x the most a step can earn), a constant 10 for any collision, a cost of
-  0.01 a step while the lift is under way, and small clearance terms. Its scale is fixed (about
-  +20 for a whole lift), so it needs no running normalisation.
+- ``shaped`` (the plain network's, ``configs/plain.yaml``): the metric approach terms CR_p
+  and CR_f, a pick worth 5 and a set-down 10 (25-50x the most a step can earn), a constant 10
+  for any collision, a cost of 0.01 a step while the lift is under way, and small clearance
+  terms. Its scale is fixed (about +20 for a whole lift), so it needs no running normalisation.
 """
 
 from __future__ import annotations
