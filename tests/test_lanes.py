@@ -9,6 +9,7 @@ import pytest
 
 from conftest import run_cli
 from liftpath.env.core import _initial_state, make_env
+from liftpath.env.observe import OBS_SIZE
 from liftpath.env.tasks import random_lift_tasks
 from liftpath.learn.config import CurriculumConfig, with_step_budget
 from liftpath.learn.lanes import alone, stage_lanes
@@ -74,7 +75,7 @@ def test_a_ppo_update_on_lanes_trains_each_network_on_its_own_crane(c1_lanes):
     lanes, params = c1_lanes
     ppo = PPO(SMALL, lanes)
     ts = ppo.init(jax.random.PRNGKey(0), params)
-    assert ppo.rows == 8 * 8 and ts.obs.shape == (8, 2, 28)
+    assert ppo.rows == 8 * 8 and ts.obs.shape == (8, 2, OBS_SIZE)
     assert bool(jnp.all(ppo._mask(ts.env_state)))  # every row of either lane is its crane's
     after, metrics = jax.jit(ppo.update)(ts, params)
     for k in range(2):  # both cranes' networks learned from their own lane's rows

@@ -6,6 +6,7 @@ from typer.testing import CliRunner
 
 from liftpath.cli import app
 from liftpath.crane.kinematics import forward_kinematics, hook_point_for
+from liftpath.env.observe import OBS_SIZE
 from liftpath.liftplan import load_plan
 from liftpath.plan.commands import run_method
 from liftpath.plan.lift import PlanConfig
@@ -98,7 +99,7 @@ def test_rl_rolls_out_a_policy_callable_through_the_environment(site):
         return np.zeros((obs.shape[0], 3))
 
     result = run_method(site, ("9578",), "rl", PlanConfig(), {"policy": still})
-    assert calls[0] == (2, 28) and not result.ok and "time limit" in result.reason
+    assert calls[0] == (2, OBS_SIZE) and not result.ok and "time limit" in result.reason
     assert [t.crane for t in result.plan.cranes] == ["TC1", "TC2"]
     assert result.plan.metrics["status"] == "failed"
 
