@@ -16,6 +16,7 @@ from conftest import run_cli
 from liftpath.env.observe import OBS_ENTRIES, OBS_LAYOUT, OBS_SIZE
 from liftpath.env.scripted import scripted_action
 from liftpath.learn import networks as nn
+from liftpath.learn import operator
 from liftpath.learn.export import FORMAT, SIDECAR, export_onnx, sample_observations
 from liftpath.learn.policy import bundled_folder, load_policy, save_policy
 from liftpath.plan.rl import OnnxPolicy, TrainedPolicy
@@ -53,7 +54,7 @@ def shared(tmp_path_factory):
     """A shared-parameter residual policy (untrained, with a loud actor and uneven statistics),
     saved as a policy folder and exported to ONNX."""
     _, params = lenv.make(stage="c3", tasks="casestudy")
-    prior = nn.prior_constants(params.cranes)
+    prior = operator.prior_constants(params.cranes)
     nets = nn.init_networks(jax.random.PRNGKey(3), 1, OBS_SIZE, (32, 32), -0.5, prior)
     w, b = nets["actor"][-1]
     nets["actor"][-1] = (w * 80.0, b + 0.1)
@@ -90,8 +91,9 @@ def test_the_random_observations_reach_the_detour_and_the_gate(observations):
     for k in range(2):
         prior = {key: v[k] for key, v in nets["prior"].items()}
         obs = observations[:N, k]
-        detoured = np.abs(np.asarray(jax.jit(nn.detour)(prior, obs)) - obs[:, 7] * np.pi) > 1.0
-        gate = np.asarray(jax.jit(nn.gate)(prior, obs))
+        slew = np.asarray(jax.jit(operator.detour)(prior, obs))
+        detoured = np.abs(slew - obs[:, 7] * np.pi) > 1.0
+        gate = np.asarray(jax.jit(operator.gate)(prior, obs))
         assert detoured.mean() > 0.01, "the long way round"
         assert ((gate > 0) & (gate < 1)).mean() > 0.2, "fading out near the target"
         assert (gate < 0.01).mean() > 0.01, "over the target"
@@ -125,10 +127,35 @@ def test_a_shared_network_exports_one_model_per_crane_with_its_own_prior(shared,
     print(f"shared: max |onnxruntime - JAX| = {diff:.2e} over {len(observations)} per crane")
     assert diff <= 1e-5
     nets, _, _ = load_policy(folder)
-    prior = jax.jit(jax.vmap(nn.scripted_prior, in_axes=(0, 1), out_axes=1))(
+    prior = jax.jit(jax.vmap(operator.scripted_prior, in_axes=(0, 1), out_axes=1))(
         nets["prior"], observations
     )
     assert np.abs(want - np.asarray(prior)).mean() > 0.05, "the network, not only the prior, acts"
+
+
+def test_a_plain_network_with_fine_commands_round_trips_and_exports_small(tmp_path, observations):
+    """A plain network (nothing scripted inside) with a state-dependent sigma and cubed commands:
+    saved and loaded it acts the same, its commands are the cubes of the clipped means, and its
+    ONNX models match JAX with a graph of a few dozen nodes."""
+    nets = nn.init_networks(
+        jax.random.PRNGKey(5), 2, OBS_SIZE, (32, 32), -0.5, state_std=True, action_power=3.0
+    )
+    w, b = nets["actor"][-1]
+    nets["actor"][-1] = (w * 80.0, b)
+    stats = nn.init_stats(2, OBS_SIZE)
+    folder = save_policy(tmp_path / "plain", nets, stats, {"stage": "c1"})
+    back, _, meta = load_policy(folder)
+    assert meta["action_power"] == 3.0 and not meta["residual"]
+    assert float(back["action_power"]) == 3.0 and back["actor"][-1][0].shape[-1] == 6
+    obs = observations[:2048]
+    mean, _, _ = nn.apply(nets, stats, obs)
+    want = np.clip(np.asarray(mean), -1, 1) ** 3
+    np.testing.assert_allclose(jax_actions(folder, obs), want, rtol=1e-5, atol=1e-7)
+    assert np.mean(np.abs(want) < 0.05) > 0.05, "some commands are fine ones"
+    export_onnx(folder, tmp_path / "onnx")
+    np.testing.assert_allclose(onnx_actions(tmp_path / "onnx", obs), want, atol=1e-5)
+    for name in CRANES:
+        assert len(onnx.load(tmp_path / "onnx" / f"{name}.onnx").graph.node) <= 150
 
 
 @pytest.mark.parametrize("where", ["shipped", "exported"])

@@ -12,10 +12,11 @@ import pytest
 import liftpath.env as lenv
 from conftest import run_cli
 from liftpath.env.core import make_env
+from liftpath.env.observe import OBS_SIZE
 from liftpath.env.scripted import scripted_action
 from liftpath.env.tasks import random_lift_tasks
 from liftpath.errors import LiftpathError
-from liftpath.learn import checkpoint
+from liftpath.learn import checkpoint, operator
 from liftpath.learn import networks as nn
 from liftpath.learn.config import config_from_dict, load_config
 from liftpath.learn.evaluate import evaluate, scripted_policy
@@ -66,7 +67,7 @@ def test_the_update_step_is_traced_once(c1):
 
 def test_the_residual_prior_acts_as_the_scripted_operator(c1):
     env, params = c1
-    prior = nn.prior_constants(params.cranes)
+    prior = operator.prior_constants(params.cranes)
     keys = jax.random.split(jax.random.PRNGKey(1), 64)
     obs, state = jax.vmap(env.reset, in_axes=(0, None))(keys, params)
 
@@ -84,7 +85,7 @@ def test_the_residual_prior_acts_as_the_scripted_operator(c1):
     active = np.asarray(
         jax.vmap(lambda r: lenv.types.unpack_task(r, 2).active)(flat.task_row)
     ) & ~np.asarray(flat.done)
-    got = jax.vmap(jax.vmap(nn.scripted_prior, in_axes=(0, 0)), in_axes=(None, 0))(
+    got = jax.vmap(jax.vmap(operator.scripted_prior, in_axes=(0, 0)), in_axes=(None, 0))(
         prior, obs.reshape(-1, 2, obs.shape[-1])
     )
     # in the final approach the prior's speed is proportional to the error (FINAL_GAIN), the
@@ -111,6 +112,23 @@ def test_a_short_training_on_a_reaching_task_improves_the_return(site):
     before = np.mean(np.asarray(first["return"])[:5])
     after = np.mean(np.asarray(later["return"])[-5:])
     assert after > before + 200, (before, after)
+
+
+def test_a_state_dependent_std_starts_at_its_initial_value_and_follows_the_state():
+    nets = nn.init_networks(jax.random.PRNGKey(0), 1, OBS_SIZE, (16, 16), -0.5, state_std=True)
+    stats = nn.init_stats(1, OBS_SIZE)
+    obs = jax.random.normal(jax.random.PRNGKey(1), (64, 1, OBS_SIZE))
+    mean, log_std, _ = nn.apply(nets, stats, obs)
+    assert log_std.shape == mean.shape == (64, 1, 3)
+    assert np.allclose(log_std, -0.5, atol=0.1)  # the extra outputs start near zero
+    (w, b), *rest = nets["actor"][::-1]
+    louder = nets | {"actor": [*rest[::-1], (w.at[..., 3:].multiply(100.0), b)]}
+    mean2, log_std2, _ = nn.apply(louder, stats, obs)
+    assert np.array_equal(mean, mean2)  # the mean's outputs are untouched
+    spread = np.ptp(np.asarray(log_std2), axis=0)
+    assert np.all(spread > 0.5), spread  # the noise now differs from state to state
+    low, high = nn.LOG_STD_RANGE
+    assert float(log_std2.min()) >= low and float(log_std2.max()) <= high
 
 
 def test_a_checkpoint_round_trips_bit_exactly(c1, tmp_path):
@@ -206,13 +224,15 @@ def test_evaluation_of_the_scripted_operator_matches_a_hand_computation(site):
     env, params = lenv.make(stage="c1", tasks="casestudy")
     result = evaluate(env, params, scripted_policy, params, 2)
     step = jax.jit(env.step_no_reset)
-    times, ratios, least = [], [], np.inf
+    times, ratios, least, outside = [], [], np.inf, np.inf
     for task in range(2):
         state = lenv.core._initial_state(params, task)
         k = int(np.flatnonzero(np.asarray(params.tasks.active[task]))[0])
         for _ in range(params.max_steps):
             _, state, _, term, trunc, info = step(state, scripted_action(params, state), params)
             least = min(least, float(info["external_clearance"][k]))
+            if not bool(info["in_corridor"][k]):
+                outside = min(outside, float(info["external_clearance"][k]))
             if bool(term | trunc):
                 break
         assert bool(info["success"])
@@ -226,6 +246,8 @@ def test_evaluation_of_the_scripted_operator_matches_a_hand_computation(site):
     assert result["mean_lift_time_s"] == pytest.approx(np.mean(times))
     assert result["lift_time_ratio"] == pytest.approx(np.mean(ratios), rel=1e-5)
     assert result["min_external_clearance_m"] == pytest.approx(least)
+    assert result["min_external_clearance_outside_m"] == pytest.approx(outside)
+    assert outside >= 0.6 > least  # the set-down corridor's exemption is used, and only there
     assert result["min_internal_clearance_m"] is None  # C1: the other crane is not on site
 
 
@@ -261,6 +283,7 @@ def test_evaluate_json_reports_every_metric_of_the_bundled_policies(monkeypatch,
         "success_rate",
         "collision_rate",
         "min_external_clearance_m",
+        "min_external_clearance_outside_m",
         "min_internal_clearance_m",
         "mean_lift_time_s",
         "lift_time_ratio",

@@ -11,7 +11,7 @@ import liftpath.env as lenv
 from liftpath.env.core import slew_reachable
 from liftpath.env.observe import OBS_SIZE
 from liftpath.env.tasks import _pool, _task
-from liftpath.learn import checkpoint
+from liftpath.learn import checkpoint, operator
 from liftpath.learn import networks as nn
 from liftpath.learn.config import config_from_dict
 from liftpath.learn.evaluate import network_policy, run_episodes, scripted_policy, summarise
@@ -29,7 +29,7 @@ def c2():
 def prior_only(params):
     """An untrained residual policy with its correction switched off: the operator alone."""
     nets = nn.init_networks(
-        jax.random.PRNGKey(0), 2, OBS_SIZE, (8, 8), -1.6, nn.prior_constants(params.cranes)
+        jax.random.PRNGKey(0), 2, OBS_SIZE, (8, 8), -1.6, operator.prior_constants(params.cranes)
     )
     nets["actor"] = [(w * 0, b * 0) for w, b in nets["actor"]]
     return nets, nn.init_stats(2, OBS_SIZE)
@@ -69,7 +69,8 @@ def test_a_rope_inside_the_counter_jibs_reach_leaves_no_way_round():
 
 def test_the_prior_travels_under_the_other_jib_only_where_it_is_near(c2):
     _, params = c2
-    c = jax.tree_util.tree_map(lambda x: x[1], nn.prior_constants(params.cranes))  # TC2, upper
+    constants = operator.prior_constants(params.cranes)
+    c = jax.tree_util.tree_map(lambda x: x[1], constants)  # TC2, the upper crane
     dx, dy = np.asarray(params.cranes.base[0] - params.cranes.base[1])
     to_tc1 = np.arctan2(dy, dx)
     obs = np.zeros(OBS_SIZE, np.float32)
@@ -80,7 +81,7 @@ def test_the_prior_travels_under_the_other_jib_only_where_it_is_near(c2):
     obs[26] = np.hypot(dx, dy) / 100.0  # TC1's mast, straight ahead along TC2's jib
     for tc1_slew, expected in ((to_tc1 + np.pi, "under_depth"), (to_tc1, "h_min")):
         obs[17], obs[18] = np.sin(tc1_slew), np.cos(tc1_slew)
-        assert float(nn.travel_depth(c, obs)) == pytest.approx(float(c[expected]), abs=1e-4)
+        assert float(operator.travel_depth(c, obs)) == pytest.approx(float(c[expected]), abs=1e-4)
 
 
 def test_a_stage_hands_on_the_best_policy_its_checks_saw(tmp_path):

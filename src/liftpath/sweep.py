@@ -277,6 +277,7 @@ class CappedClearance:
     external_id: chex.Array  # (n,) obstacle; -1 own mast; -2 - k crane k's module; NOTHING_NEAR
     external_part: chex.Array  # (n,) PART_NAMES index of the closest part
     external_ok: chex.Array  # (n,) bool: every part keeps its required clearance
+    exempt: chex.Array  # (n,) bool: the load is inside an approach corridor (its own rule)
     nearest_part: chex.Array  # (n, 8) components of the closest part
     nearest_obstacle: chex.Array  # (n, 8) components of the nearest obstacle
     internal: chex.Array  # (n_pairs,) least distance between the cranes of each pair, capped [m]
@@ -412,6 +413,7 @@ def capped_clearance(
         external_id=jnp.where(nearest < plan.cap, ident, NOTHING_NEAR),
         external_part=part,
         external_ok=jnp.all(part_dist >= required - ROUNDING, -1),
+        exempt=exempt,
         nearest_part=_take(parts, part),
         nearest_obstacle=box,
         internal=jnp.minimum(internal, plan.cap),

@@ -219,6 +219,7 @@ def _step(env: DualCraneEnv, params: EnvParams, state: EnvState, action: chex.Ar
     info = {
         "reward_terms": terms,
         "external_clearance": clr.external,
+        "in_corridor": clr.exempt,
         "internal_clearance": clr.internal,
         "nearest_obstacle": clr.external_id,
         "collision": collided,

@@ -36,8 +36,10 @@ Two presets (``PRESETS``; ``reward:`` in a training config):
   quadratic in joint-space errors, so within a metre of a target they pay under 1e-3 a step.
 - ``shaped`` (the plain network's, ``configs/plain.yaml``): the metric approach terms CR_p
   and CR_f, a pick worth 5 and a set-down 10 (25-50x the most a step can earn), a constant 10
-  for any collision, a cost of 0.01 a step while the lift is under way, and small clearance
-  terms. Its scale is fixed (about +20 for a whole lift), so it needs no running normalisation.
+  for any collision, a cost of 0.01 a step while the lift is under way, and a small internal
+  clearance term. It has no external one (CR_c): the set-down point lies within centimetres of
+  the installed modules, and a cost for being near them kept the hook hovering over it.
+  Its scale is fixed (about +20 for a whole lift), so it needs no running normalisation.
 """
 
 from __future__ import annotations
@@ -102,7 +104,7 @@ PRESETS = {
         c_hoist=0.0,
         near=0.0,
         collision=-10.0,
-        c_clearance=0.01,
+        c_clearance=0.0,
         c_time=0.01,
         c_energy=0.0,
         crane_collision=-10.0,

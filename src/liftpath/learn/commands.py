@@ -175,6 +175,7 @@ def evaluate_command(
         ("success rate", _pct(result["success_rate"])),
         ("collision rate", _pct(result["collision_rate"])),
         ("least external clearance [m]", _num(result["min_external_clearance_m"])),
+        ("  outside the approach corridors", _num(result["min_external_clearance_outside_m"])),
         ("least internal clearance [m]", _num(result["min_internal_clearance_m"])),
         ("mean lift time [s]", _num(result["mean_lift_time_s"], 1)),
         ("lift time / time-optimal bound", _num(result["lift_time_ratio"])),

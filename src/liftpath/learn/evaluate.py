@@ -9,6 +9,8 @@ noise. Reported over all episodes:
   site had, over every step of every episode (exact up to the environment's cap, 5 m; the internal
   one only where both cranes are on site; inside the narrow approach corridors over the pick and
   set-down points the environment's exemption applies);
+- ``min_external_clearance_outside_m``: the same, over the steps where the crane's load is outside
+  both approach corridors, where the 0.6 m rule holds for every part (None if it never was);
 - ``mean_lift_time_s``: mean time from the start to set-down, over the lifts completed in
   successful episodes (one lift per moving crane);
 - ``lift_time_ratio``: mean over those lifts of lift time / ``lower_bound_time`` (each axis at its
@@ -53,6 +55,7 @@ def episode_runner(env: DualCraneEnv, policy: Policy, n_episodes: int) -> Callab
             "length": jnp.zeros((b,), jnp.int32),
             "released_at": jnp.full((b, n), -1, jnp.int32),
             "min_external": jnp.full((b,), jnp.inf),
+            "min_external_outside": jnp.full((b,), jnp.inf),
             "min_internal": jnp.full((b,), jnp.inf),
         }
 
@@ -62,6 +65,8 @@ def episode_runner(env: DualCraneEnv, policy: Policy, n_episodes: int) -> Callab
             obs2, state2, _, term, trunc, info = step(state, action, params)
             live = ~acc["over"]
             ext = jnp.min(jnp.where(present, info["external_clearance"], jnp.inf), -1)
+            outside = present & ~info["in_corridor"]
+            ext_out = jnp.min(jnp.where(outside, info["external_clearance"], jnp.inf), -1)
             internal = jnp.min(info["internal_clearance"].reshape(b, -1), -1)
             internal = jnp.where(jnp.all(present, -1), internal, jnp.inf)
             ended = live & (term | trunc)
@@ -75,6 +80,11 @@ def episode_runner(env: DualCraneEnv, policy: Policy, n_episodes: int) -> Callab
                 ),
                 "min_external": jnp.where(
                     live, jnp.minimum(acc["min_external"], ext), acc["min_external"]
+                ),
+                "min_external_outside": jnp.where(
+                    live,
+                    jnp.minimum(acc["min_external_outside"], ext_out),
+                    acc["min_external_outside"],
                 ),
                 "min_internal": jnp.where(
                     live, jnp.minimum(acc["min_internal"], internal), acc["min_internal"]
@@ -128,6 +138,7 @@ def summarise(params: EnvParams, episodes: dict[str, np.ndarray]) -> dict[str, f
         "success_rate": float(np.mean(episodes["success"])),
         "collision_rate": float(np.mean(episodes["collision"])),
         "min_external_clearance_m": least(episodes["min_external"]),
+        "min_external_clearance_outside_m": least(episodes["min_external_outside"]),
         "min_internal_clearance_m": least(episodes["min_internal"]),
         "mean_lift_time_s": float(np.mean(times)) if times else None,
         "lift_time_ratio": float(np.mean(ratios)) if ratios else None,

@@ -28,6 +28,7 @@ from liftpath.env.types import EnvParams, EnvState, unpack_task
 from liftpath.learn import bc as bclib
 from liftpath.learn import gail as gaillib
 from liftpath.learn import networks as nn
+from liftpath.learn import operator
 from liftpath.learn.bc import BCConfig
 from liftpath.learn.gail import GAILConfig
 from liftpath.learn.lanes import LaneParams, Lanes
@@ -63,6 +64,12 @@ class PPOConfig:
     """hidden layer widths of actor and critic (tanh)"""
     init_log_std: float = -1.6
     """initial log standard deviation of the action Gaussian (learned afterwards)"""
+    state_std: bool = False
+    """the actor also outputs a correction to the log standard deviation, state by state"""
+    min_log_std: float = -5.0
+    """floor of the exploration noise's log standard deviation while training"""
+    action_power: float = 1.0
+    """drive command sign(a) |a|^p of the Gaussian's action a (``networks.drive_command``)"""
     normalize_obs: bool = True
     """normalise observations by running mean and variance (carried from stage to stage)"""
     normalize_reward: bool = True
@@ -175,9 +182,16 @@ class PPO:
         cfg = self.cfg
         k_net, k_env, key = jax.random.split(key, 3)
         if carry is None:
-            prior = nn.prior_constants(env_params.cranes) if cfg.residual else None
+            prior = operator.prior_constants(env_params.cranes) if cfg.residual else None
             nets = nn.init_networks(
-                k_net, cfg.n_nets, OBS_SIZE, cfg.hidden, cfg.init_log_std, prior
+                k_net,
+                cfg.n_nets,
+                OBS_SIZE,
+                cfg.hidden,
+                cfg.init_log_std,
+                prior,
+                cfg.state_std,
+                cfg.action_power,
             )
             stats = nn.init_stats(cfg.n_nets, OBS_SIZE)
         else:
@@ -265,6 +279,11 @@ class PPO:
             ]
         )
 
+    def _apply(self, nets: dict, stats: dict, obs: chex.Array) -> tuple:
+        """The networks' outputs, the exploration noise held at ``min_log_std`` or above."""
+        mean, log_std, value = nn.apply(nets, stats, obs)
+        return mean, jnp.maximum(log_std, self.cfg.min_log_std), value
+
     def _rollout(self, ts: TrainState, env_params: object, beta: chex.Array, teacher: bool):
         cfg = self.cfg
         params = lane_params(env_params)
@@ -273,7 +292,7 @@ class PPO:
             env_state, obs, ret_acc, ret_stats, key = carry
             key, k_act, k_mix, k_step = jax.random.split(key, 4)
             mask = self._mask(env_state)
-            mean, log_std, value = nn.apply(ts.nets, ts.stats, obs)
+            mean, log_std, value = self._apply(ts.nets, ts.stats, obs)
             action = mean + jnp.exp(log_std) * jax.random.normal(k_act, mean.shape)
             if teacher:
                 expert = self._expert(env_state, params)
@@ -284,7 +303,7 @@ class PPO:
                 executed = action
             logp = nn.log_prob(mean, log_std, executed)
             obs2, env_state2, reward, done, episode = self._step_lanes(
-                k_step, env_state, executed, params
+                k_step, env_state, nn.drive_command(ts.nets, executed), params
             )
             if "disc" in ts.imitation:  # GAIL: the discriminator's reward where the crane works
                 bonus = gaillib.gail_reward(cfg.gail, ts.imitation["disc"], ts.stats, obs, executed)
@@ -368,7 +387,7 @@ class PPO:
 
     def _ppo_loss(self, nets: dict, stats: dict, mb: dict) -> tuple:
         cfg = self.cfg
-        mean, log_std, value = nn.apply(nets, stats, mb["obs"])
+        mean, log_std, value = self._apply(nets, stats, mb["obs"])
         logp = nn.log_prob(mean, log_std, mb["action"])
         w = mb["mask"].astype(jnp.float32)  # (M, n)
         count = jnp.maximum(jnp.sum(w, 0), 1.0)

@@ -8,7 +8,7 @@
 
 Scripted and policy episodes run in one jitted, vmapped rollout. With ``noise`` > 0 the executed
 action is the demonstrator's plus Gaussian noise of that standard deviation (clipped to [-1, 1];
-fading out within ``liftpath.learn.networks.GATE_M`` of the target, as the policies' exploration
+fading out within ``liftpath.learn.operator.GATE_M`` of the target, as the policies' exploration
 does, so that the docking stays exact) while the recorded label stays the demonstrator's action
 (noise injection, Laskey et al. 2017, "DART"): the dataset then also shows how to recover from
 small mistakes, which is what a cloned policy needs. Only successful episodes are kept unless
@@ -31,7 +31,7 @@ from liftpath.env.types import EnvParams, unpack_task
 from liftpath.errors import LiftpathError
 from liftpath.learn.demos import SOURCES, Demos, make_demos
 from liftpath.learn.evaluate import Policy, network_policy, scripted_policy
-from liftpath.learn.networks import gate, prior_constants
+from liftpath.learn.operator import gate, prior_constants
 
 __all__ = ["SOURCES", "record", "record_planner", "record_rollouts", "rollout_demos"]
 Progress = Callable[[int], None]
