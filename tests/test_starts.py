@@ -52,3 +52,19 @@ def test_the_scripted_operator_finishes_lifts_from_moved_starts():
         if over.all():
             break
     assert success.all()
+
+
+def test_every_chunk_draws_its_own_starts_from_the_stage_pool(tmp_path):
+    from liftpath.learn.config import CurriculumConfig
+    from liftpath.learn.runner import Curriculum
+
+    curriculum = Curriculum(CurriculumConfig(n_tasks=16, mid_lift_starts=0.5), tmp_path, ["c1"])
+    lanes, pools = curriculum._lanes("c1", 0, 16)
+    first, second, again = (curriculum._starts(lanes, pools, 0, c) for c in (0, 1, 0))
+    for pool, a, b, c in zip(pools.lanes, first.lanes, second.lanes, again.lanes, strict=True):
+        original = np.asarray(pool.tasks.start_q)
+        qa, qb = np.asarray(a.tasks.start_q), np.asarray(b.tasks.start_q)
+        assert not np.array_equal(qa, qb)  # fresh starts for the next chunk ...
+        assert np.array_equal(qa, np.asarray(c.tasks.start_q))  # ... the same on a rerun
+        kept = np.all(qb == original, (1, 2))
+        assert 0 < kept.sum() < len(kept)  # drawn from the pool's own starts, not the last ones

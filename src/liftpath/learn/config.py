@@ -94,7 +94,8 @@ class CurriculumConfig:
     """the training reward: ``paper`` or ``shaped`` (``liftpath.env.reward.PRESETS``)"""
     mid_lift_starts: float = 0.0
     """fraction of the training lifts that start part-way along their way, carrying the module
-    from the pick-up on (``liftpath.learn.starts``); held-out lifts always start at the start"""
+    from the pick-up on (``liftpath.learn.starts``), drawn afresh for every chunk; held-out lifts
+    always start at the start"""
     updates_per_chunk: int = 10
     """PPO updates per jitted call; checks, logs and checkpoints happen between calls"""
     eval_every_steps: int = 1_000_000

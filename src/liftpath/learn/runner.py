@@ -47,7 +47,7 @@ from liftpath.learn.config import STAGE_ORDER, CurriculumConfig, StageConfig, co
 from liftpath.learn.demos import Demos, load_demos, save_demos
 from liftpath.learn.evaluate import episode_runner, network_policy, scripted_policy, summarise
 from liftpath.learn.imitation import demo_buffer, empty_buffer
-from liftpath.learn.lanes import Lanes, stage_lanes
+from liftpath.learn.lanes import LaneParams, Lanes, stage_lanes
 from liftpath.learn.plots import learning_curve
 from liftpath.learn.policy import save_policy
 from liftpath.learn.ppo import PPO, PPOConfig, TrainState
@@ -98,7 +98,22 @@ class Curriculum:
 
     def _lanes(self, stage: str, seed: int, n: int) -> tuple:
         c = self.config
-        return _make_lanes(c.site, stage, n, seed, c.max_steps, c.reward, c.mid_lift_starts)
+        return _make_lanes(c.site, stage, n, seed, c.max_steps, c.reward)
+
+    def _starts(self, lanes: Lanes, params: LaneParams, seed: int, chunk: int) -> LaneParams:
+        """The training lanes of one chunk: ``mid_lift_starts`` of their lifts start part-way
+        (``liftpath.learn.starts``), drawn afresh for every chunk."""
+        fraction = self.config.mid_lift_starts
+        if fraction <= 0:
+            return params
+        keys = jax.random.split(
+            jax.random.fold_in(jax.random.PRNGKey(seed), chunk), len(lanes.lanes)
+        )
+        moved = tuple(
+            along_the_way(lane.env, p, fraction, k)
+            for lane, p, k in zip(lanes.lanes, params.lanes, keys, strict=True)
+        )
+        return params.replace(lanes=moved)
 
     @classmethod
     def resume(cls, folder: str | Path, report: Reporter | None = None) -> Curriculum:
@@ -156,7 +171,9 @@ class Curriculum:
         clock = _Clock()
         scfg = cfg.stages.get(stage, StageConfig())
         pcfg = cfg.stage_ppo(stage) if stage in cfg.stages else cfg.ppo
-        lanes, params = self._lanes(stage, cfg.task_seed + index, cfg.n_tasks)
+        task_seed = cfg.task_seed + index
+        lanes, pools = self._lanes(stage, task_seed, cfg.n_tasks)
+        params = self._starts(lanes, pools, task_seed, 0)
         eval_env, eval_params = self._env(stage, cfg.eval_seed + index, cfg.eval_episodes)
         ppo = PPO(pcfg, lanes)
         chunk_fn, bc_fn, eval_fn, pretrain_fn = _compiled(
@@ -201,6 +218,7 @@ class Curriculum:
         passed = False
         while run.chunk < max_chunks and not passed:
             with clock.measure("train_s"):
+                params = self._starts(lanes, pools, task_seed, run.chunk)
                 run.ts, metrics = chunk_fn(run.ts, params)
                 metrics = jax.device_get(metrics)
             run.chunk += 1
@@ -487,17 +505,10 @@ def _make_env(
 
 @functools.lru_cache(maxsize=16)
 def _make_lanes(
-    site: str | None, stage: str, n: int, seed: int, max_steps: int, reward: str, starts: float
+    site: str | None, stage: str, n: int, seed: int, max_steps: int, reward: str
 ) -> tuple:
-    """A stage's training lanes (``liftpath.learn.lanes``) with ``starts`` of their lifts
-    starting part-way (``liftpath.learn.starts``), shared by runs in one process."""
-    lanes, params = stage_lanes(site, stage, n, seed, max_steps=max_steps, reward=PRESETS[reward])
-    keys = jax.random.split(jax.random.PRNGKey(seed), len(lanes.lanes))
-    moved = tuple(
-        along_the_way(lane.env, p, starts, k)
-        for lane, p, k in zip(lanes.lanes, params.lanes, keys, strict=True)
-    )
-    return lanes, params.replace(lanes=moved)
+    """A stage's training lanes (``liftpath.learn.lanes``), shared by runs in one process."""
+    return stage_lanes(site, stage, n, seed, max_steps=max_steps, reward=PRESETS[reward])
 
 
 @functools.lru_cache(maxsize=16)
