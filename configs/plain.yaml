@@ -1,12 +1,13 @@
 # The plain network (no scripted operator inside the policy, residual: false) learning C1 by PPO
 # from scratch, without demonstrations: the learning design of docs/training.md ("Learning from
 # scratch"). Everything not set here is as configs/default.yaml.
-reward: shaped          # progress along the way in, a bounded fine term, fixed scale
-mid_lift_starts: 0.5    # half the training lifts start part-way along their way
+reward: shaped          # progress along the way in and over the site, a bounded fine term
+mid_lift_starts: 0.5    # half the training lifts start part-way along their way (redrawn)
 ppo:
   residual: false
   normalize_reward: false   # the shaped reward has a fixed scale
-  init_log_std: -0.5        # sigma 0.6: exploration that reaches the pick-up point
+  init_log_std: -0.5        # sigma 0.6: exploration that reaches the pick-up point ...
+  min_log_std: -1.0         # ... and never falls under 0.37
   ent_coef: 0.0             # 0.01 kept the hook hovering over the pick-up point
   num_envs: 2048            # 65,536 steps an update, as the default ...
   num_steps: 32

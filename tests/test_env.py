@@ -10,7 +10,7 @@ import pytest
 
 import liftpath.env as lenv
 from liftpath.crane.kinematics import inverse_kinematics
-from liftpath.env.core import _initial_state, _way_in
+from liftpath.env.core import TRAVEL_FADE_M, TRAVEL_NEAR_M, _initial_state, _way_in
 from liftpath.env.observe import OTHER_FROM, OTHER_TO
 from liftpath.env.reward import PRESETS, TERMS, RewardConfig, max_step_penalty, reward_terms
 from liftpath.env.scripted import scripted_action
@@ -160,8 +160,8 @@ def terms_for(**overrides):
         internal_hit=jnp.array([False, False]),
         scored=jnp.array([True, True]),
         step_budget=jnp.array(100.0),
-        way=jnp.full((2, 2), 10.0),
-        next_way=jnp.full((2, 2), 10.0),
+        way=jnp.full((2, 4), 10.0),
+        next_way=jnp.full((2, 4), 10.0),
     )
     config = overrides.pop("config", RewardConfig())
     args.update(overrides)
@@ -312,11 +312,14 @@ def test_the_direction_to_the_nearest_obstacle_points_at_it():
 
 def test_the_shaped_reward_pays_progress_along_the_way_in_and_the_last_metre():
     shaped = PRESETS["shaped"]
-    way = jnp.array([[12.0, 0.8], [5.0, 5.0]])
-    t = terms_for(config=shaped, way=way, next_way=way.at[0].set(jnp.array([11.0, 0.3])))
+    way = jnp.array([[12.0, 0.8, 0.6, 7.0], [5.0, 5.0, 5.0, 5.0]])
+    after = way.at[0].set(jnp.array([11.0, 0.3, 0.2, 4.0]))
+    t = terms_for(config=shaped, way=way, next_way=after)
     assert t["cr_p"] == pytest.approx(shaped.progress * 1.0)
     assert t["cr_f"] == pytest.approx(shaped.fine * (np.tanh(0.8) - np.tanh(0.3)), rel=1e-5)
-    assert terms_for(way=way, next_way=way * 0.5)["cr_p"] == 0  # the paper's reward has neither
+    assert t["cr_h"] == pytest.approx(shaped.travel * 3.0)  # 3 m nearer the travel height
+    paper = terms_for(way=way, next_way=way * 0.5)  # the paper's reward has none of them
+    assert paper["cr_p"] == paper["cr_f"] == paper["cr_h"] == 0
 
 
 def test_a_collision_costs_the_shaped_reward_a_constant():
@@ -324,12 +327,18 @@ def test_a_collision_costs_the_shaped_reward_a_constant():
     assert hit["dr_c"] == PRESETS["shaped"].collision
 
 
-def test_the_way_in_goes_through_the_approach_corridor():
-    rules = jnp.array([0.6, 2.0, 0.5, 4.0, 0.0])
+def test_the_way_in_goes_through_the_approach_corridor_and_over_the_site():
+    from types import SimpleNamespace
+
+    params = SimpleNamespace(rules=jnp.array([0.6, 2.0, 0.5, 4.0, 0.0]), travel_z=jnp.array([30.0]))
     target = jnp.array([[0.0, 0.0, 10.0]])
     beside = jnp.array([[3.0, 0.0, 10.0]])  # level with the target, 3 m off: round by the top
-    way, straight = np.asarray(_way_in(rules, target, beside))[0]
-    assert straight == pytest.approx(3.0)
+    way, straight, plan, under = np.asarray(_way_in(params, target, beside))[0]
+    assert (straight, plan) == pytest.approx((3.0, 3.0))
     assert way == pytest.approx(5.0 + 4.0)
-    above = jnp.array([[0.2, 0.0, 16.0]])  # inside the corridor: straight down
-    assert np.asarray(_way_in(rules, target, above))[0, 0] == pytest.approx(np.hypot(0.2, 6.0))
+    assert under == pytest.approx(20.0 * (3.0 - TRAVEL_NEAR_M) / TRAVEL_FADE_M)  # fading in
+    above = jnp.array([[0.2, 0.0, 16.0]])  # inside the corridor: straight down, no travel height
+    way, _, _, under = np.asarray(_way_in(params, target, above))[0]
+    assert (way, under) == pytest.approx((np.hypot(0.2, 6.0), 0.0))
+    far = jnp.array([[40.0, 0.0, 26.0]])  # across the site: 4 m under the travel height
+    assert np.asarray(_way_in(params, target, far))[0, 3] == pytest.approx(4.0)

@@ -133,25 +133,18 @@ def test_a_shared_network_exports_one_model_per_crane_with_its_own_prior(shared,
     assert np.abs(want - np.asarray(prior)).mean() > 0.05, "the network, not only the prior, acts"
 
 
-def test_a_plain_network_with_fine_commands_round_trips_and_exports_small(tmp_path, observations):
-    """A plain network (nothing scripted inside) with a state-dependent sigma and cubed commands:
-    saved and loaded it acts the same, its commands are the cubes of the clipped means, and its
-    ONNX models match JAX with a graph of a few dozen nodes."""
-    nets = nn.init_networks(
-        jax.random.PRNGKey(5), 2, OBS_SIZE, (32, 32), -0.5, state_std=True, action_power=3.0
-    )
+def test_a_plain_network_round_trips_and_exports_as_a_small_graph(tmp_path, observations):
+    """A plain network (nothing scripted inside): saved and loaded it acts the same, and its ONNX
+    models match JAX with a graph of a few dozen nodes (the bundled policies' target is 150)."""
+    nets = nn.init_networks(jax.random.PRNGKey(5), 2, OBS_SIZE, (32, 32), -0.5)
     w, b = nets["actor"][-1]
     nets["actor"][-1] = (w * 80.0, b)
     stats = nn.init_stats(2, OBS_SIZE)
     folder = save_policy(tmp_path / "plain", nets, stats, {"stage": "c1"})
-    back, _, meta = load_policy(folder)
-    assert meta["action_power"] == 3.0 and not meta["residual"]
-    assert float(back["action_power"]) == 3.0 and back["actor"][-1][0].shape[-1] == 6
+    assert not load_policy(folder)[2]["residual"]
     obs = observations[:2048]
-    mean, _, _ = nn.apply(nets, stats, obs)
-    want = np.clip(np.asarray(mean), -1, 1) ** 3
+    want = np.clip(np.asarray(nn.apply(nets, stats, obs)[0]), -1, 1)
     np.testing.assert_allclose(jax_actions(folder, obs), want, rtol=1e-5, atol=1e-7)
-    assert np.mean(np.abs(want) < 0.05) > 0.05, "some commands are fine ones"
     export_onnx(folder, tmp_path / "onnx")
     np.testing.assert_allclose(onnx_actions(tmp_path / "onnx", obs), want, atol=1e-5)
     for name in CRANES:

@@ -12,12 +12,10 @@ import pytest
 import liftpath.env as lenv
 from conftest import run_cli
 from liftpath.env.core import make_env
-from liftpath.env.observe import OBS_SIZE
 from liftpath.env.scripted import scripted_action
 from liftpath.env.tasks import random_lift_tasks
 from liftpath.errors import LiftpathError
 from liftpath.learn import checkpoint, operator
-from liftpath.learn import networks as nn
 from liftpath.learn.config import config_from_dict, load_config
 from liftpath.learn.evaluate import evaluate, scripted_policy
 from liftpath.learn.ppo import PPO, PPOConfig
@@ -112,23 +110,6 @@ def test_a_short_training_on_a_reaching_task_improves_the_return(site):
     before = np.mean(np.asarray(first["return"])[:5])
     after = np.mean(np.asarray(later["return"])[-5:])
     assert after > before + 200, (before, after)
-
-
-def test_a_state_dependent_std_starts_at_its_initial_value_and_follows_the_state():
-    nets = nn.init_networks(jax.random.PRNGKey(0), 1, OBS_SIZE, (16, 16), -0.5, state_std=True)
-    stats = nn.init_stats(1, OBS_SIZE)
-    obs = jax.random.normal(jax.random.PRNGKey(1), (64, 1, OBS_SIZE))
-    mean, log_std, _ = nn.apply(nets, stats, obs)
-    assert log_std.shape == mean.shape == (64, 1, 3)
-    assert np.allclose(log_std, -0.5, atol=0.1)  # the extra outputs start near zero
-    (w, b), *rest = nets["actor"][::-1]
-    louder = nets | {"actor": [*rest[::-1], (w.at[..., 3:].multiply(100.0), b)]}
-    mean2, log_std2, _ = nn.apply(louder, stats, obs)
-    assert np.array_equal(mean, mean2)  # the mean's outputs are untouched
-    spread = np.ptp(np.asarray(log_std2), axis=0)
-    assert np.all(spread > 0.5), spread  # the noise now differs from state to state
-    low, high = nn.LOG_STD_RANGE
-    assert float(log_std2.min()) >= low and float(log_std2.max()) <= high
 
 
 def test_a_checkpoint_round_trips_bit_exactly(c1, tmp_path):

@@ -139,20 +139,31 @@ def _target_hook(state: EnvState) -> chex.Array:
     return jnp.where(state.loaded[:, None], t.place_hook, t.pick_hook)
 
 
-def _way_in(rules: chex.Array, target: chex.Array, hook: chex.Array) -> chex.Array:
-    """(n, 2) the hook's way to its target [m], and its straight distance.
+TRAVEL_NEAR_M = 2.0
+"""distance in plan from its target [m] within which a hook need not keep its travel height"""
+TRAVEL_FADE_M = 3.0
+"""distance in plan [m] over which the travel height is asked for in full beyond that"""
+
+
+def _way_in(params: EnvParams, target: chex.Array, hook: chex.Array) -> chex.Array:
+    """(n, 4) the hook's way to its target [m], its straight distance, its distance in plan and
+    how far it is under its travel height away from the target.
 
     The way goes in through the approach corridor (rules: its radius and height): outside the
     corridor's radius, the distance to the corridor's top over the target plus its height. The
     shaping reward measures progress along it, so that a hook lowered beside its target (where
-    the waiting module or the storey below is in the way) has not come closer.
+    the waiting module or the storey below is in the way) has not come closer. Away from the
+    target (``TRAVEL_NEAR_M`` and ``TRAVEL_FADE_M`` in plan) the hook should be at its travel
+    height (``EnvParams.travel_z``): a straight way across the site runs into the core.
     """
-    radius, height = rules[2], rules[3]
+    radius, height = params.rules[2], params.rules[3]
     straight = jnp.linalg.norm(target - hook, axis=-1)
-    outside = jnp.linalg.norm(target[:, :2] - hook[:, :2], axis=-1) > radius
+    plan = jnp.linalg.norm(target[:, :2] - hook[:, :2], axis=-1)
     top = target.at[:, 2].add(height)
     around = jnp.linalg.norm(top - hook, axis=-1) + height
-    return jnp.stack([jnp.where(outside, around, straight), straight], -1)
+    away = jnp.clip((plan - TRAVEL_NEAR_M) / TRAVEL_FADE_M, 0.0, 1.0)
+    under = jnp.maximum(params.travel_z - hook[:, 2], 0.0) * away
+    return jnp.stack([jnp.where(plan > radius, around, straight), straight, plan, under], -1)
 
 
 def _error(params: EnvParams, state: EnvState) -> chex.Array:
@@ -175,8 +186,8 @@ def _step(env: DualCraneEnv, params: EnvParams, state: EnvState, action: chex.Ar
     q, v = step_motion(params.cranes, state.q, state.v, action, params.dt)
     hook = hook_position(params.cranes, q)
     target = _target_hook(state)
-    way = _way_in(params.rules, target, hook_position(params.cranes, state.q))
-    next_way = _way_in(params.rules, target, hook)
+    way = _way_in(params, target, hook_position(params.cranes, state.q))
+    next_way = _way_in(params, target, hook)
     working = t.active & ~state.done
     # The slings must be taut to lift: the hook attaches at or above the pick point, never below.
     taut = hook[:, 2] >= t.pick_hook[:, 2] - 1e-3
@@ -257,6 +268,7 @@ def make_env(
     r_err = max(c.trolley_range[1] - c.trolley_range[0] for c in site.cranes)
     h_err = max(c.hook_range[1] - c.hook_range[0] for c in site.cranes)
     r = site.rules
+    top = max(o.center[2] + o.size[2] / 2 for o in site.obstacles)
     params = EnvParams(
         cranes=crane_params(site.cranes),
         sweep=sweep_tables(site.cranes, site.obstacles, largest, cap=clearance_cap),
@@ -274,6 +286,7 @@ def make_env(
         ),
         reward=reward,
         step_penalty=float(max_step_penalty(reward, r_err, h_err)),
+        travel_z=_travel_heights(site, top + r.min_clearance_m + 0.5, largest[2]),
         dt=dt,
         max_steps=max_steps,
     )
@@ -281,6 +294,18 @@ def make_env(
         tasks = tasks.replace(start_obs=_first_observations(env, params))
         params = params.replace(tasks=tasks, task_table=pack_tasks(tasks))
     return env, params
+
+
+def _travel_heights(site: Site, clear_z: float, load_height: float) -> chex.Array:
+    """(n,) the hook height at which a crane's largest module hangs clear of ``clear_z``, or the
+    crane's highest hook if it cannot lift that high."""
+    return jnp.array(
+        [
+            min(c.jib_height - c.hook_range[0], clear_z + c.geometry.rigging_height + load_height)
+            for c in site.cranes
+        ],
+        jnp.float32,
+    )
 
 
 # The jitted functions below take the parameters as arguments, not as constants, so that pools

@@ -18,12 +18,16 @@ set-down point; φ, r, h errors are target minus current):
 | CR_T | ``-c_internal * (d_recommended_internal - max(d_T, 0))`` | internal d_T under it |
 | CR_p | ``progress * (w - w')`` | the hook's progress [m] along its way in to the target |
 | CR_f | ``fine * (tanh(d / fine_m) - tanh(d' / fine_m))`` | its approach, resolved near it |
+| CR_h | ``travel * (u - u')`` | its climb [m] to its travel height away from the target |
 
 w and w' are the lengths of the hook's way in to its target (the one it had before the step),
 before and after the step: through the approach corridor over the target (``env.core._way_in``);
-d and d' its straight distances. CR_p and CR_f are differences of a potential, so hovering earns
-nothing: what a lift collects from them is fixed by where it starts and ends, and the fastest lift
-collects it soonest.
+d and d' its straight distances. u and u' how far the hook is under its travel height
+(``EnvParams.travel_z``: a module hanging there clears every obstacle on site), counted away from
+the target only: beyond 2 m in plan, in full beyond 5 m (``env.core.TRAVEL_NEAR_M``,
+``TRAVEL_FADE_M``). CR_h pays for lifting a module over the core instead of through it. CR_p,
+CR_f and CR_h are differences of a potential, so hovering earns nothing: what a lift collects
+from them is fixed by where it starts and ends, and the fastest lift collects it soonest.
 
 **Colliding never pays** with the paper's coefficients. Every per-step penalty is bounded by
 ``max_step_penalty(config)``; a collision also charges ``c_budget`` times that bound for every
@@ -32,10 +36,10 @@ carrying on to the limit.
 
 Two presets (``PRESETS``; ``reward:`` in a training config):
 
-- ``paper``: the paper's Tables 1 and 2 (the defaults above; CR_p and CR_f off). Its terms are
+- ``paper``: the paper's Tables 1 and 2 (the defaults above; CR_p, CR_f and CR_h off). Its terms are
   quadratic in joint-space errors, so within a metre of a target they pay under 1e-3 a step.
-- ``shaped`` (the plain network's, ``configs/plain.yaml``): the metric approach terms CR_p
-  and CR_f, a pick worth 5 and a set-down 10 (25-50x the most a step can earn), a constant 10
+- ``shaped`` (the plain network's, ``configs/plain.yaml``): the metric approach terms CR_p,
+  CR_f and CR_h, a pick worth 5 and a set-down 10 (25-50x the most a step can earn), a constant 10
   for any collision, a cost of 0.01 a step while the lift is under way, and a small internal
   clearance term. It has no external one (CR_c): the set-down point lies within centimetres of
   the installed modules, and a cost for being near them kept the hook hovering over it.
@@ -90,6 +94,8 @@ class RewardConfig:
     """CR_f coefficient on the approach measured by tanh(d / fine_m)"""
     fine_m: float = 1.0
     """CR_f distance scale [m]"""
+    travel: float = 0.0
+    """CR_h coefficient [1/m] on the climb to the travel height away from the target"""
     c_budget: float = 1.0
     """multiple of the step budget (steps left x the largest step penalty) a collision costs"""
 
@@ -111,6 +117,7 @@ PRESETS = {
         c_internal=0.01,
         progress=0.1,
         fine=0.5,
+        travel=0.1,
         c_budget=0.0,
     ),
 }
@@ -119,7 +126,7 @@ PRESETS = {
 
 TERMS = (
     *("dr1", "dr2", "cr1", "cr2", "cr3", "cr_d", "dr_c", "cr_c", "cr_y", "dr_t", "cr_t"),
-    *("cr_p", "cr_f"),
+    *("cr_p", "cr_f", "cr_h"),
 )
 """the reward terms, in the order ``info["reward_terms"]`` reports them"""
 
@@ -159,8 +166,9 @@ def reward_terms(
     attached/released (n,) events of this step; external (n,) and internal (n,) clearances (each
     crane's least internal clearance, a large number where there is no other crane); *_hit (n,)
     rule breaches; scored (n,) cranes that receive rewards; step_budget () = max_step_penalty x
-    steps left to the time limit; way and next_way (n, 2) the hook's way in to the target it had
-    before the step and its straight distance [m] (``env.core._way_in``), before and after it.
+    steps left to the time limit; way and next_way (n, 4) the hook's way in to the target it had
+    before the step, its straight distance, its distance in plan and how far it is under its
+    travel height away from the target [m] (``env.core._way_in``), before and after it.
     """
     e_slew, e_trolley, e_hoist = error[:, 0], error[:, 1], error[:, 2]
     on = working.astype(jnp.float32)
@@ -187,5 +195,6 @@ def reward_terms(
         -cfg.c_internal * jnp.maximum(cfg.d_recommended_internal - internal, 0.0),
         cfg.progress * (way[:, 0] - next_way[:, 0]) * on,
         cfg.fine * fine * on,
+        cfg.travel * (way[:, 3] - next_way[:, 3]) * on,
     ]
     return jnp.stack(terms, -1) * scored[:, None]

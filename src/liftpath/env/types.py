@@ -39,6 +39,7 @@ class EnvParams:
     rules: chex.Array  # (5,) min clearance, min separation, corridor radius, height, clearance
     reward: RewardConfig
     step_penalty: float  # the most any step can cost a crane (see env.reward)
+    travel_z: chex.Array  # (n,) hook height [m] at which a module clears every obstacle
     dt: float = 0.5  # control step [s]
     max_steps: int = 500  # time limit [control steps]
 

@@ -210,8 +210,6 @@ def _validate(c: CurriculumConfig, where: str) -> None:
     if c.reward not in PRESETS:
         names = ", ".join(PRESETS)
         raise LiftpathError(f"{where}: reward must be one of {names}, not {c.reward!r}")
-    if not (isinstance(p.action_power, int | float) and p.action_power >= 1):
-        raise LiftpathError(f"{where}: ppo.action_power must be 1 or more, not {p.action_power!r}")
     if not 0 <= c.mid_lift_starts <= 1:
         raise LiftpathError(f"{where}: mid_lift_starts must be in [0, 1], not {c.mid_lift_starts}")
     if not isinstance(c.demo_episodes, int) or c.demo_episodes < 1:
@@ -286,11 +284,6 @@ def _validate_imitation(c: CurriculumConfig, stage: str, where: str) -> None:
     if p.bc.loss not in LOSSES:
         raise LiftpathError(f"{where}.ppo.bc.loss: must be one of {', '.join(LOSSES)}")
     demos = c.stages[stage].demos
-    if (any(d is not None for d in demos) or p.bc_updates) and p.action_power != 1:
-        raise LiftpathError(
-            f"{where}: ppo.action_power must be 1 where a stage learns from demonstrations "
-            "(their actions are drive commands)"
-        )
     if len(demos) > 2:
         raise LiftpathError(f"{where}.demos: one entry per crane (two at most), got {len(demos)}")
     for k, spec in enumerate(demos):

@@ -19,6 +19,7 @@ from importlib.metadata import version
 from pathlib import Path
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
 from liftpath.env.observe import (
@@ -55,14 +56,14 @@ def crane_action(nets: dict, stats: dict, k: int) -> Callable[[jax.Array], jax.A
     With one shared network every crane uses it, with its own prior constants.
     """
     prior = nets.get("prior")
-    body = {key: v for key, v in nets.items() if key not in nn.NOT_NETWORK}
+    body = {key: v for key, v in nets.items() if key != "prior"}
     j = min(k, jax.tree_util.tree_leaves(body)[0].shape[0] - 1)
     net, st = (jax.tree_util.tree_map(lambda x: x[j], t) for t in (body, stats))
     c = None if prior is None else jax.tree_util.tree_map(lambda x: x[k], prior)
 
     def act(obs: jax.Array) -> jax.Array:
         mean, _, _ = nn.apply_one(net, st, obs, c)
-        return nn.drive_command(nets, mean)
+        return jnp.clip(mean, -1.0, 1.0)
 
     return act
 

@@ -33,10 +33,6 @@ from liftpath.learn.operator import NOISE_FLOOR, gate, scripted_prior
 ACTION_SIZE = 3
 VAR_FLOOR = 1e-6
 """observation entries whose running variance is under this are passed through unnormalised"""
-LOG_STD_RANGE = (-5.0, 1.0)
-"""bounds of the exploration noise's log standard deviation"""
-NOT_NETWORK = ("prior", "action_power")
-"""entries of the parameters that are constants of the policy, not one network per crane"""
 
 
 def _mlp_init(key: chex.PRNGKey, sizes: tuple[int, ...], last_scale: float) -> list:
@@ -57,22 +53,15 @@ def _mlp(layers: list, x: chex.Array) -> chex.Array:
 
 
 def init_network(
-    key: chex.PRNGKey,
-    obs_size: int,
-    hidden: tuple[int, ...],
-    init_log_std: float,
-    state_std: bool = False,
+    key: chex.PRNGKey, obs_size: int, hidden: tuple[int, ...], init_log_std: float
 ) -> dict:
     """One crane's actor-critic parameters. The first layers' weights from the other crane's
     observation entries start at zero: they stay zero through C1, where those entries are, so a
     network trained in C1 first ignores the other crane in C2 instead of answering its new inputs
-    with untrained weights. With ``state_std`` the actor has three more outputs, added to
-    ``log_std``: the exploration noise then depends on the state (starting at ``init_log_std``
-    everywhere)."""
+    with untrained weights."""
     ka, kc = jax.random.split(key)
-    outputs = ACTION_SIZE * (2 if state_std else 1)
     return {
-        "actor": _blind_to_other_crane(_mlp_init(ka, (obs_size, *hidden, outputs), 0.01)),
+        "actor": _blind_to_other_crane(_mlp_init(ka, (obs_size, *hidden, ACTION_SIZE), 0.01)),
         "critic": _blind_to_other_crane(_mlp_init(kc, (obs_size, *hidden, 1), 1.0)),
         "log_std": jnp.full((ACTION_SIZE,), init_log_std, jnp.float32),
     }
@@ -90,15 +79,10 @@ def init_networks(
     hidden: tuple[int, ...],
     init_log_std: float,
     prior: dict | None = None,
-    state_std: bool = False,
-    action_power: float = 1.0,
 ) -> dict:
-    """``n_nets`` networks stacked on a leading axis (and the scripted prior's crane limits, and
-    the power of the drive command where it is not 1; see ``drive_command``)."""
+    """``n_nets`` networks stacked on a leading axis (and the scripted prior's crane limits)."""
     keys = jax.random.split(key, n_nets)
-    nets = jax.vmap(lambda k: init_network(k, obs_size, hidden, init_log_std, state_std))(keys)
-    if action_power != 1.0:
-        nets = nets | {"action_power": jnp.float32(action_power)}
+    nets = jax.vmap(lambda k: init_network(k, obs_size, hidden, init_log_std))(keys)
     return nets if prior is None else nets | {"prior": prior}
 
 
@@ -115,11 +99,8 @@ def apply_one(
 ) -> tuple[chex.Array, chex.Array, chex.Array]:
     """One crane's (mean (..., 3), log_std (3,), value (...,)) for observations (..., OBS_SIZE)."""
     x = normalise(stats, obs)
-    out = _mlp(net["actor"], x)
-    mean = out[..., :ACTION_SIZE]
+    mean = _mlp(net["actor"], x)
     log_std = jnp.broadcast_to(net["log_std"], mean.shape)
-    if out.shape[-1] > ACTION_SIZE:  # state_std
-        log_std = jnp.clip(log_std + out[..., ACTION_SIZE:], *LOG_STD_RANGE)
     if prior is not None:
         g = gate(prior, obs)[..., None]
         mean = g * mean + scripted_prior(prior, obs)
@@ -135,7 +116,7 @@ def apply(nets: dict, stats: dict, obs: chex.Array) -> tuple[chex.Array, chex.Ar
     """
     n = obs.shape[-2]
     prior = nets.get("prior")
-    nets = {k: v for k, v in nets.items() if k not in NOT_NETWORK}
+    nets = {k: v for k, v in nets.items() if k != "prior"}
     n_nets = jax.tree_util.tree_leaves(nets)[0].shape[0]
     if n_nets == 1:
         nets = jax.tree_util.tree_map(lambda x: jnp.repeat(x, n, 0), nets)
@@ -156,24 +137,10 @@ def entropy(log_std: chex.Array) -> chex.Array:
     return jnp.sum(log_std + 0.5 * jnp.log(2 * jnp.pi * jnp.e), -1)
 
 
-def drive_command(nets: dict, x: chex.Array) -> chex.Array:
-    """The drive commands (..., 3) in [-1, 1] for the Gaussian's actions x: x clipped to [-1, 1]
-    and raised to the policy's ``action_power`` p with its sign, sign(x) |x|^p.
-
-    With p > 1 the commands near standstill are fine (x = 0.3 gives 0.027 of top speed at p = 3)
-    and so is the exploration noise there, while |x| near 1 still drives at top speed: the
-    network can dock a module to centimetres without giving up fast, noisy travel elsewhere.
-    """
-    x = jnp.clip(x, -1.0, 1.0)
-    if "action_power" not in nets:
-        return x
-    return jnp.sign(x) * jnp.abs(x) ** jax.lax.stop_gradient(nets["action_power"])
-
-
 def deterministic_action(nets: dict, stats: dict, obs: chex.Array) -> chex.Array:
-    """The policy's action without exploration noise: the drive command of the mean."""
+    """The policy's action without exploration noise: the mean, clipped to [-1, 1]."""
     mean, _, _ = apply(nets, stats, obs)
-    return drive_command(nets, mean)
+    return jnp.clip(mean, -1.0, 1.0)
 
 
 def init_stats(n_nets: int, obs_size: int) -> dict:

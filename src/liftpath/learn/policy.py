@@ -36,8 +36,7 @@ def save_policy(folder: str | Path, nets: dict, stats: dict, info: dict) -> Path
         "hidden": hidden,
         "activation": "tanh",
         "residual": "prior" in nets,
-        "action_power": float(nets.get("action_power", 1.0)),
-        "action": "sign(m) |m|^action_power, m = clip(mean, -1, 1): slew, trolley, hoist; mean = "
+        "action": "clip(mean, -1, 1): slew, trolley, hoist; mean = "
         + (
             "gate(obs) * actor(normalised obs) + scripted operator with detour(obs) "
             "(liftpath.learn.networks)"
@@ -50,12 +49,6 @@ def save_policy(folder: str | Path, nets: dict, stats: dict, info: dict) -> Path
     checkpoint.save(folder / "policy.npz", {"nets": nets, "stats": stats}, sidecar)
     atomic_write(folder / "policy.json", json.dumps(sidecar, indent=2) + "\n")
     return folder
-
-
-def _state_std(meta: dict, arrays: dict) -> bool:
-    """Whether the actor's last layer also outputs the log standard deviation's correction."""
-    last = len(meta["hidden"])
-    return arrays[f"tree['nets']['actor'][{last}][1]"].shape[-1] > nn.ACTION_SIZE
 
 
 def bundled_folder() -> Path:
@@ -87,14 +80,7 @@ def load_policy(folder: str | Path) -> tuple[dict, dict, dict]:
         }
     template = {
         "nets": nn.init_networks(
-            jax.random.PRNGKey(0),
-            n_nets,
-            OBS_SIZE,
-            tuple(meta["hidden"]),
-            0.0,
-            prior,
-            _state_std(meta, arrays),
-            meta.get("action_power", 1.0),
+            jax.random.PRNGKey(0), n_nets, OBS_SIZE, tuple(meta["hidden"]), 0.0, prior
         ),
         "stats": nn.init_stats(n_nets, OBS_SIZE),
     }

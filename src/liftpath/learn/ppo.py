@@ -64,12 +64,8 @@ class PPOConfig:
     """hidden layer widths of actor and critic (tanh)"""
     init_log_std: float = -1.6
     """initial log standard deviation of the action Gaussian (learned afterwards)"""
-    state_std: bool = False
-    """the actor also outputs a correction to the log standard deviation, state by state"""
     min_log_std: float = -5.0
     """floor of the exploration noise's log standard deviation while training"""
-    action_power: float = 1.0
-    """drive command sign(a) |a|^p of the Gaussian's action a (``networks.drive_command``)"""
     normalize_obs: bool = True
     """normalise observations by running mean and variance (carried from stage to stage)"""
     normalize_reward: bool = True
@@ -184,14 +180,7 @@ class PPO:
         if carry is None:
             prior = operator.prior_constants(env_params.cranes) if cfg.residual else None
             nets = nn.init_networks(
-                k_net,
-                cfg.n_nets,
-                OBS_SIZE,
-                cfg.hidden,
-                cfg.init_log_std,
-                prior,
-                cfg.state_std,
-                cfg.action_power,
+                k_net, cfg.n_nets, OBS_SIZE, cfg.hidden, cfg.init_log_std, prior
             )
             stats = nn.init_stats(cfg.n_nets, OBS_SIZE)
         else:
@@ -303,7 +292,7 @@ class PPO:
                 executed = action
             logp = nn.log_prob(mean, log_std, executed)
             obs2, env_state2, reward, done, episode = self._step_lanes(
-                k_step, env_state, nn.drive_command(ts.nets, executed), params
+                k_step, env_state, executed, params
             )
             if "disc" in ts.imitation:  # GAIL: the discriminator's reward where the crane works
                 bonus = gaillib.gail_reward(cfg.gail, ts.imitation["disc"], ts.stats, obs, executed)
