@@ -14,4 +14,4 @@ ppo:
   update_epochs: 4          # ... but 64 gradient steps an update instead of 8
   num_minibatches: 16
 stages:
-  c1: {success: 0.99, max_collision: 0.0, min_env_steps: 300000, max_env_steps: 20000000}
+  c1: {success: 0.99, max_collision: 0.0, min_env_steps: 300000, max_env_steps: 30000000}
