@@ -143,6 +143,8 @@ TRAVEL_NEAR_M = 2.0
 """distance in plan from its target [m] within which a hook need not keep its travel height"""
 TRAVEL_FADE_M = 3.0
 """distance in plan [m] over which the travel height is asked for in full beyond that"""
+TRAVEL_MARGIN_M = 0.5
+"""margin [m] above the clearance rule with which a module at travel height clears the site"""
 
 
 def _way_in(params: EnvParams, target: chex.Array, hook: chex.Array) -> chex.Array:
@@ -286,7 +288,7 @@ def make_env(
         ),
         reward=reward,
         step_penalty=float(max_step_penalty(reward, r_err, h_err)),
-        travel_z=_travel_heights(site, top + r.min_clearance_m + 0.5, largest[2]),
+        travel_z=_travel_heights(site, top + r.min_clearance_m + TRAVEL_MARGIN_M, largest[2]),
         dt=dt,
         max_steps=max_steps,
     )
