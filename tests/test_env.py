@@ -160,8 +160,8 @@ def terms_for(**overrides):
         internal_hit=jnp.array([False, False]),
         scored=jnp.array([True, True]),
         step_budget=jnp.array(100.0),
-        way=jnp.full((2, 4), 10.0),
-        next_way=jnp.full((2, 4), 10.0),
+        way=jnp.full((2, 3), 10.0),
+        next_way=jnp.full((2, 3), 10.0),
     )
     config = overrides.pop("config", RewardConfig())
     args.update(overrides)
@@ -312,8 +312,8 @@ def test_the_direction_to_the_nearest_obstacle_points_at_it():
 
 def test_the_shaped_reward_pays_progress_along_the_way_in_and_the_last_metre():
     shaped = PRESETS["shaped"]
-    way = jnp.array([[12.0, 0.8, 0.6, 7.0], [5.0, 5.0, 5.0, 5.0]])
-    after = way.at[0].set(jnp.array([11.0, 0.3, 0.2, 4.0]))
+    way = jnp.array([[12.0, 0.8, 7.0], [5.0, 5.0, 5.0]])
+    after = way.at[0].set(jnp.array([11.0, 0.3, 4.0]))
     t = terms_for(config=shaped, way=way, next_way=after)
     assert t["cr_p"] == pytest.approx(shaped.progress * 1.0)
     assert t["cr_f"] == pytest.approx(shaped.fine * (np.tanh(0.8) - np.tanh(0.3)), rel=1e-5)
@@ -333,12 +333,12 @@ def test_the_way_in_goes_through_the_approach_corridor_and_over_the_site():
     params = SimpleNamespace(rules=jnp.array([0.6, 2.0, 0.5, 4.0, 0.0]), travel_z=jnp.array([30.0]))
     target = jnp.array([[0.0, 0.0, 10.0]])
     beside = jnp.array([[3.0, 0.0, 10.0]])  # level with the target, 3 m off: round by the top
-    way, straight, plan, under = np.asarray(_way_in(params, target, beside))[0]
-    assert (straight, plan) == pytest.approx((3.0, 3.0))
+    way, straight, under = np.asarray(_way_in(params, target, beside))[0]
+    assert straight == pytest.approx(3.0)
     assert way == pytest.approx(5.0 + 4.0)
     assert under == pytest.approx(20.0 * (3.0 - TRAVEL_NEAR_M) / TRAVEL_FADE_M)  # fading in
     above = jnp.array([[0.2, 0.0, 16.0]])  # inside the corridor: straight down, no travel height
-    way, _, _, under = np.asarray(_way_in(params, target, above))[0]
+    way, _, under = np.asarray(_way_in(params, target, above))[0]
     assert (way, under) == pytest.approx((np.hypot(0.2, 6.0), 0.0))
     far = jnp.array([[40.0, 0.0, 26.0]])  # across the site: 4 m under the travel height
-    assert np.asarray(_way_in(params, target, far))[0, 3] == pytest.approx(4.0)
+    assert np.asarray(_way_in(params, target, far))[0, 2] == pytest.approx(4.0)

@@ -148,8 +148,8 @@ TRAVEL_MARGIN_M = 0.5
 
 
 def _way_in(params: EnvParams, target: chex.Array, hook: chex.Array) -> chex.Array:
-    """(n, 4) the hook's way to its target [m], its straight distance, its distance in plan and
-    how far it is under its travel height away from the target.
+    """(n, 3) the hook's way to its target [m], its straight distance and how far it is under its
+    travel height away from the target.
 
     The way goes in through the approach corridor (rules: its radius and height): outside the
     corridor's radius, the distance to the corridor's top over the target plus its height. The
@@ -165,7 +165,7 @@ def _way_in(params: EnvParams, target: chex.Array, hook: chex.Array) -> chex.Arr
     around = jnp.linalg.norm(top - hook, axis=-1) + height
     away = jnp.clip((plan - TRAVEL_NEAR_M) / TRAVEL_FADE_M, 0.0, 1.0)
     under = jnp.maximum(params.travel_z - hook[:, 2], 0.0) * away
-    return jnp.stack([jnp.where(plan > radius, around, straight), straight, plan, under], -1)
+    return jnp.stack([jnp.where(plan > radius, around, straight), straight, under], -1)
 
 
 def _error(params: EnvParams, state: EnvState) -> chex.Array:

@@ -166,9 +166,9 @@ def reward_terms(
     attached/released (n,) events of this step; external (n,) and internal (n,) clearances (each
     crane's least internal clearance, a large number where there is no other crane); *_hit (n,)
     rule breaches; scored (n,) cranes that receive rewards; step_budget () = max_step_penalty x
-    steps left to the time limit; way and next_way (n, 4) the hook's way in to the target it had
-    before the step, its straight distance, its distance in plan and how far it is under its
-    travel height away from the target [m] (``env.core._way_in``), before and after it.
+    steps left to the time limit; way and next_way (n, 3) the hook's way in to the target it had
+    before the step, its straight distance and how far it is under its travel height away from
+    the target [m] (``env.core._way_in``), before and after it.
     """
     e_slew, e_trolley, e_hoist = error[:, 0], error[:, 1], error[:, 2]
     on = working.astype(jnp.float32)
@@ -195,6 +195,6 @@ def reward_terms(
         -cfg.c_internal * jnp.maximum(cfg.d_recommended_internal - internal, 0.0),
         cfg.progress * (way[:, 0] - next_way[:, 0]) * on,
         cfg.fine * fine * on,
-        cfg.travel * (way[:, 3] - next_way[:, 3]) * on,
+        cfg.travel * (way[:, 2] - next_way[:, 2]) * on,
     ]
     return jnp.stack(terms, -1) * scored[:, None]
