@@ -63,6 +63,20 @@ def test_the_update_step_is_traced_once(c1):
     assert all(np.isfinite(np.asarray(v)).all() for v in metrics.values())
 
 
+@pytest.mark.parametrize("num_envs", [16, 12])  # 12: environments that do not split in 4 groups
+def test_minibatches_split_the_rollout_into_equal_parts_with_every_step_in_each(c1, num_envs):
+    env, _ = c1
+    cfg = dataclasses.replace(TINY, num_envs=num_envs, num_steps=6, num_minibatches=4)
+    ppo = PPO(cfg, env)
+    first, second = (np.asarray(ppo._minibatch_rows(jax.random.PRNGKey(k))) for k in (0, 1))
+    assert first.shape == (4, ppo.rows // 4)
+    assert sorted(first.ravel()) == list(range(ppo.rows))
+    assert not np.array_equal(first, second)
+    if num_envs % 4 == 0:
+        steps = first // num_envs
+        assert all(sorted(row) == sorted(np.repeat(np.arange(6), num_envs // 4)) for row in steps)
+
+
 def test_the_residual_prior_acts_as_the_scripted_operator(c1):
     env, params = c1
     prior = operator.prior_constants(params.cranes)

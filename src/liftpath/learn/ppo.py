@@ -360,10 +360,8 @@ class PPO:
             return (optax.apply_updates(nets, updates), opt_state), aux
 
         def epoch(carry: tuple, key: chex.PRNGKey) -> tuple:
-            perm = jax.random.permutation(key, size)
-            mbs = jax.tree_util.tree_map(
-                lambda x: x[perm].reshape(cfg.num_minibatches, -1, *x.shape[1:]), batch
-            )
+            rows = self._minibatch_rows(key)
+            mbs = jax.tree_util.tree_map(lambda x: x[rows], batch)
             return jax.lax.scan(minibatch, carry, mbs)
 
         key, k_ep = jax.random.split(ts.key)
@@ -373,6 +371,22 @@ class PPO:
         return ts.replace(nets=nets, opt_state=opt_state, key=key), jax.tree_util.tree_map(
             jnp.mean, aux
         )
+
+    def _minibatch_rows(self, key: chex.PRNGKey) -> chex.Array:
+        """(num_minibatches, rows / num_minibatches) a random split of the batch's rows (step t
+        of environment e is row t * envs + e). Each minibatch holds every step of the rollout,
+        at each step from its own random group of environments (the groups rotate from step to
+        step), so no sort of the whole batch is needed: a random permutation of the rows sorted
+        them twice, a fifth of the epochs' time. Environments that do not split into equal
+        groups fall back to that permutation."""
+        cfg = self.cfg
+        steps, envs, count = cfg.num_steps, self.envs_per_lane, cfg.num_minibatches
+        if envs % count:
+            return jax.random.permutation(key, self.rows).reshape(count, -1)
+        groups = jnp.argsort(jax.random.bits(key, (envs,))).reshape(count, envs // count)
+        t = jnp.arange(steps)
+        group_at = (jnp.arange(count)[:, None] + t) % count  # (count, steps)
+        return (t[:, None] * envs + groups[group_at]).reshape(count, -1)
 
     def _ppo_loss(self, nets: dict, stats: dict, mb: dict) -> tuple:
         cfg = self.cfg
