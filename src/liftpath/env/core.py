@@ -342,14 +342,14 @@ def _safe(env: DualCraneEnv, params: EnvParams, separation: chex.Array) -> chex.
         t = _task_fields(state)
         start = env.clearance(params, state)
         ok = jnp.all(start.external_ok | ~t.present) & jnp.all(start.internal_ok)
-        for k in range(state.q.shape[0]):
-            for target in (t.pick_q, t.place_q):
-                at = state.replace(
-                    q=state.q.at[k].set(target[k]), loaded=state.loaded.at[k].set(True)
-                )
-                room = jnp.all(env.clearance(params, at).internal >= separation)
-                ok &= room | ~t.active[k]
-        return ok
+        cranes = jnp.tile(jnp.arange(state.q.shape[0]), 2)  # each crane at its pick, then place
+        goals = jnp.concatenate([t.pick_q, t.place_q])
+
+        def room(k: chex.Array, goal: chex.Array) -> chex.Array:
+            at = state.replace(q=state.q.at[k].set(goal), loaded=state.loaded.at[k].set(True))
+            return jnp.all(env.clearance(params, at).internal >= separation)
+
+        return ok & jnp.all(jax.vmap(room)(cranes, goals) | ~t.active[cranes])
 
     return jax.vmap(safe)(jnp.arange(params.task_table.shape[0]))
 

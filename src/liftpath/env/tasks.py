@@ -18,6 +18,7 @@ breach of a rule.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import jax
 import jax.numpy as jnp
@@ -192,7 +193,7 @@ def random_lift_tasks(
         if stage == "c2":  # the parked crane must leave the learner a way round
             ok = ok & slew_reachable(site, pool)
         safe = np.flatnonzero(ok)[: n_tasks - count]
-        kept.append(jax.tree_util.tree_map(lambda x, s=safe: x[s], pool))
+        kept.append(on_host(lambda x, s=safe: x[s], pool))
         count += len(safe)
         if count == n_tasks:
             return concat_pools(kept)
@@ -222,4 +223,10 @@ def _random_task(
 
 def concat_pools(pools: list[TaskPool]) -> TaskPool:
     """One pool holding the tasks of several."""
-    return jax.tree_util.tree_map(lambda *x: jnp.concatenate(x, 0), *pools)
+    return on_host(lambda *x: np.concatenate(x, 0), *pools)
+
+
+def on_host(fn: Callable, *pools: TaskPool) -> TaskPool:
+    """``fn`` applied to every field of the pools as NumPy arrays: slicing and stacking pools
+    on the host compiles nothing (as JAX operations, each field's shape compiled its own)."""
+    return jax.tree_util.tree_map(lambda *x: jnp.asarray(fn(*map(np.asarray, x))), *pools)

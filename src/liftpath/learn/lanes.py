@@ -21,13 +21,12 @@ import dataclasses
 from dataclasses import dataclass
 
 import chex
-import jax
 import jax.numpy as jnp
 import numpy as np
 
 from liftpath.crane.params import CraneParams, crane_params
 from liftpath.env.core import DualCraneEnv, _resolve_site, make_env
-from liftpath.env.tasks import random_lift_tasks
+from liftpath.env.tasks import on_host, random_lift_tasks
 from liftpath.env.types import pack_tasks
 from liftpath.site.model import Site
 
@@ -144,11 +143,11 @@ def stage_lanes(
         k = int(k)
         rows = np.flatnonzero(active[:, k])
         if stage == "c1":  # the other crane is not on site: an environment of this one alone
-            own = jax.tree_util.tree_map(lambda x, r=rows, k=k: x[r][:, k : k + 1], tasks)
+            own = on_host(lambda x, r=rows, k=k: x[r][:, k : k + 1], tasks)
             lane_env, p = make_env(alone(site, k), own, **env_kwargs)
             lanes.append(Lane(lane_env, (0,), (k,)))
         else:
-            mine = jax.tree_util.tree_map(lambda x, r=rows: x[r], whole.tasks)
+            mine = on_host(lambda x, r=rows: x[r], whole.tasks)
             p = whole.replace(tasks=mine, task_table=pack_tasks(mine))
             lanes.append(Lane(env, (k,), (k,)))
         lane_params.append(p)

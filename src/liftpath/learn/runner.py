@@ -33,6 +33,7 @@ import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -175,23 +176,20 @@ class Curriculum:
         lanes, pools = self._lanes(stage, task_seed, cfg.n_tasks)
         params = self._starts(lanes, pools, task_seed, 0)
         eval_env, eval_params = self._env(stage, cfg.eval_seed + index, cfg.eval_episodes)
-        ppo = PPO(pcfg, lanes)
-        chunk_fn, bc_fn, eval_fn, pretrain_fn = _compiled(
-            pcfg, lanes, eval_env, cfg.eval_episodes, cfg.updates_per_chunk
-        )
+        jitted = _compiled(pcfg, lanes, eval_env, cfg.eval_episodes, cfg.updates_per_chunk)
         check = functools.partial(
-            self._check, scfg=scfg, clock=clock, eval_fn=eval_fn, params=eval_params
+            self._check, scfg=scfg, clock=clock, eval_fn=jitted.evaluate, params=eval_params
         )
         key = jax.random.fold_in(jax.random.PRNGKey(cfg.seed), index)
         run = _StageRun(stage=stage, results=results)
         if resumed is None:
             demos, run.imitation = self._stage_demos(stage, index, pcfg.demo_buffer)
-            run.ts = ppo.init(key, params, carry, demos)
+            run.ts = jitted.init(key, params, carry, demos)
             if pcfg.bc_updates:
-                run.ts, _ = bc_fn(run.ts, params)
+                run.ts, _ = jitted.bc(run.ts, params)
                 run.bc_steps = pcfg.bc_updates * pcfg.batch_size
             if demos is not None and pcfg.bc.pretrain_steps:
-                run.ts, losses = pretrain_fn(run.ts)
+                run.ts, losses = jitted.pretrain(run.ts)
                 losses = np.asarray(losses)
                 run.imitation["bc_pretrain_loss"] = [float(losses[0]), float(losses[-1])]
             start, _ = check(run, steps=run.bc_steps)
@@ -219,7 +217,7 @@ class Curriculum:
         while run.chunk < max_chunks and not passed:
             with clock.measure("train_s"):
                 params = self._starts(lanes, pools, task_seed, run.chunk)
-                run.ts, metrics = chunk_fn(run.ts, params)
+                run.ts, metrics = jitted.chunk(run.ts, params)
                 metrics = jax.device_get(metrics)
             run.chunk += 1
             steps = run.bc_steps + run.chunk * per_chunk
@@ -515,12 +513,24 @@ def _make_lanes(
 def _compiled(
     config: PPOConfig, lanes: Lanes, eval_env: DualCraneEnv, n_eval: int, per_chunk: int
 ) -> tuple:
-    """The jitted chunk, warm start and evaluation of one PPO config (environment values are
-    arguments, so stages with the same shapes share one compilation)."""
+    """The jitted programs of one PPO config (environment values are arguments, so stages with
+    the same shapes share one compilation)."""
     ppo = PPO(config, lanes)
-    chunk = jax.jit(lambda ts, p: ppo.updates(ts, p, per_chunk))
-    bc = jax.jit(lambda ts, p: ppo.bc_updates(ts, p, config.bc_updates))
-    return chunk, bc, episode_runner(eval_env, network_policy, n_eval), jax.jit(ppo.pretrain)
+    return _Programs(
+        init=jax.jit(ppo.init),
+        chunk=jax.jit(lambda ts, p: ppo.updates(ts, p, per_chunk)),
+        bc=jax.jit(lambda ts, p: ppo.bc_updates(ts, p, config.bc_updates)),
+        pretrain=jax.jit(ppo.pretrain),
+        evaluate=episode_runner(eval_env, network_policy, n_eval),
+    )
+
+
+class _Programs(NamedTuple):
+    init: Callable  # (key, lane params, carry, demos) -> TrainState
+    chunk: Callable  # (TrainState, lane params) -> (TrainState, metrics of each update)
+    bc: Callable  # (TrainState, lane params) -> (TrainState, metrics): the cloning warm start
+    pretrain: Callable  # TrainState -> (TrainState, losses): cloning of demonstrations
+    evaluate: Callable  # ((nets, stats), held-out params) -> episode figures
 
 
 COMPILE_EVENTS = (
