@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from collections.abc import Callable
 from types import ModuleType
 
 ENV_ID = "liftpath/TowerCrane-v0"
@@ -69,6 +70,7 @@ def sb3_ppo_steps_per_second(
     epochs: int,
     minibatch_size: int,
     seed: int = 0,
+    make: Callable[[int], object] | None = None,
 ) -> dict:
     """Train SB3's PPO on the CPU for ``env_steps`` timesteps and time ``model.learn``.
 
@@ -76,12 +78,13 @@ def sb3_ppo_steps_per_second(
     the clock starts, so ``wall_s`` is ``model.learn`` alone: rollouts through the DummyVecEnv
     and the PyTorch updates. SB3 runs whole rollouts, so ``env_steps`` (the timesteps actually
     done) is ``env_steps`` rounded up to a multiple of ``num_envs * num_steps``. PyTorch keeps
-    its default thread count (one per core).
+    its default thread count (one per core). ``make(num_envs)`` builds the vectorised
+    environment, compiled and reset (default: ``make_vec_env``).
     """
     sb3, torch = _import_sb3()
     from stable_baselines3 import PPO
 
-    venv = make_vec_env(num_envs, seed)
+    venv = make(num_envs) if make else make_vec_env(num_envs, seed)
     model = PPO(
         "MlpPolicy",
         venv,

@@ -54,12 +54,15 @@ class DualCraneEnv:
     def step(
         self, key: chex.PRNGKey, state: EnvState, action: chex.Array, params: EnvParams
     ) -> tuple[chex.Array, EnvState, chex.Array, chex.Array, chex.Array, dict]:
+        """One step; an episode that ends starts the next at once (the observation returned is
+        then the next episode's first; ``info["final_obs"]`` is the one it ended on)."""
         obs, new_state, reward, terminated, truncated, info = _step(self, params, state, action)
         reset_obs, reset_state = self.reset(key, params)
         over = terminated | truncated
         new_state = jax.tree_util.tree_map(
             lambda a, b: jnp.where(over, a, b), reset_state, new_state
         )
+        info = info | {"final_obs": obs}
         obs = jnp.where(over, reset_obs, obs)
         return obs, new_state, reward, terminated, truncated, info
 

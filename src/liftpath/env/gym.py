@@ -7,7 +7,8 @@ parked crane). Stage C3 moves both cranes at once: use ``liftpath.env.parallel_e
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Callable
+from typing import Any, NamedTuple
 
 import gymnasium
 import jax
@@ -16,8 +17,9 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 
-from liftpath.env.core import make
+from liftpath.env.core import DualCraneEnv, make
 from liftpath.env.observe import OBS_SIZE
+from liftpath.env.types import EnvParams, EnvState
 from liftpath.errors import LiftpathError
 
 OBSERVATION_SPACE = spaces.Box(-1.0, 1.0, (OBS_SIZE,), np.float32)
@@ -62,45 +64,94 @@ class TowerCraneEnv(gymnasium.Env):
     def __init__(self, stage: str = "c1", **kwargs: Any) -> None:
         _single_crane_stage(stage)
         self.env, self.params = make(stage=stage, **kwargs)
+        self._flat = FlatParams.of(self.params)
         self.observation_space = OBSERVATION_SPACE
         self.action_space = ACTION_SPACE
-        self._reset = jax.jit(self.env.reset)
-        self._step = jax.jit(self.env.step_no_reset)
         self._state = None
-        self._crane = 0
+        self._crane = None
 
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple:
         super().reset(seed=seed)
-        key = jax.random.PRNGKey(int(self.np_random.integers(2**31)))
-        obs, self._state = self._reset(key, self.params)
-        active = np.asarray(self.params.tasks.active[int(self._state.task)])
-        self._crane = int(np.argmax(active))
-        return np.asarray(obs[self._crane], np.float32), {"crane": self._crane}
+        seed = np.uint32(self.np_random.integers(2**31))
+        self._state, self._crane, obs = _reset_one(self.env, self._flat, seed)
+        obs, crane = jax.device_get((obs, self._crane))
+        return obs, {"crane": int(crane)}
 
     def step(self, action: np.ndarray) -> tuple:
         if self._state is None:
             raise LiftpathError("call reset() before step()")
-        full = jnp.zeros((self.env.n_cranes, 3)).at[self._crane].set(jnp.asarray(action))
-        obs, self._state, reward, terminated, truncated, info = self._step(
-            self._state, full, self.params
+        action = np.asarray(action, np.float32)
+        self._state, out = _step_one(self.env, self._flat, self._state, self._crane, action)
+        obs, reward, terminated, truncated, success, collision, clearance, crane = jax.device_get(
+            out
         )
-        info = {"crane": self._crane, "success": bool(info["success"]),
-                "collision": bool(info["collision"]),
-                "external_clearance": float(info["external_clearance"][self._crane])}  # fmt: skip
-        return (
-            np.asarray(obs[self._crane], np.float32),
-            float(reward[self._crane]),
-            bool(terminated),
-            bool(truncated),
-            info,
-        )
+        info = {"crane": int(crane), "success": bool(success), "collision": bool(collision),
+                "external_clearance": float(clearance)}  # fmt: skip
+        return obs, float(reward), bool(terminated), bool(truncated), info
+
+
+# One jitted call per reset or step, and one transfer of what the wrappers hand back: each JAX
+# operation dispatched from Python, and each array fetched on its own, costs tens of microseconds,
+# as much as the step itself.
+
+
+class FlatParams(NamedTuple):
+    """Environment parameters as device arrays and their structure. JAX flattens a tuple of
+    arrays in C++ but a tree of dataclasses in Python, and puts each Python number on the device
+    anew: passed whole, the parameters cost about 300 us a call."""
+
+    leaves: tuple
+    treedef: Any
+
+    @classmethod
+    def of(cls, params: EnvParams) -> FlatParams:
+        leaves, treedef = jax.tree_util.tree_flatten(params)
+        return cls(tuple(jax.device_put(leaves)), treedef)
+
+
+def jit_on_flat_params(*static: int) -> Callable:
+    """Jit ``fn(env, params, *args)`` to be called as ``fn(env, FlatParams, *args)``; ``static``
+    are the indices of further static arguments in ``fn``'s signature."""
+
+    def wrap(fn: Callable) -> Callable:
+        def unflattened(env: DualCraneEnv, treedef: Any, leaves: tuple, *args: Any) -> Any:
+            return fn(env, treedef.unflatten(leaves), *args)
+
+        jitted = jax.jit(unflattened, static_argnums=(0, 1, *(i + 1 for i in static)))
+        return lambda env, flat, *args: jitted(env, flat.treedef, flat.leaves, *args)
+
+    return wrap
+
+
+@jit_on_flat_params()
+def _reset_one(env: DualCraneEnv, params: EnvParams, seed: jax.Array) -> tuple:
+    obs, state = env.reset(jax.random.PRNGKey(seed), params)
+    crane = _learner(params, state.task)
+    return state, crane, obs[crane]
+
+
+@jit_on_flat_params()
+def _step_one(
+    env: DualCraneEnv, params: EnvParams, state: EnvState, crane: jax.Array, action: jax.Array
+) -> tuple:
+    full = jnp.zeros((env.n_cranes, 3), jnp.float32).at[crane].set(action)
+    obs, state, reward, terminated, truncated, info = env.step_no_reset(state, full, params)
+    out = (obs[crane], reward[crane], terminated, truncated, info["success"], info["collision"],
+           info["external_clearance"][crane], crane)  # fmt: skip
+    return state, out
+
+
+def _learner(params: EnvParams, task: jax.Array) -> jax.Array:
+    """The crane that lifts in ``task`` (C1 and C2 have one)."""
+    return jnp.argmax(params.tasks.active[task], -1)
 
 
 class TowerCraneVectorEnv(VectorEnv):
     """``num_envs`` single-crane environments stepped together by one jitted, vmapped call.
 
     Episodes reset themselves in the step that ends them (``AutoresetMode.SAME_STEP``): the
-    observation returned is then the new episode's first.
+    observation returned is then the new episode's first, and ``infos["final_obs"]`` holds the
+    observation each environment's episode ended on (valid where ``infos["_final_obs"]``).
     """
 
     metadata = {"autoreset_mode": AutoresetMode.SAME_STEP}  # noqa: RUF012
@@ -108,52 +159,61 @@ class TowerCraneVectorEnv(VectorEnv):
     def __init__(self, num_envs: int, stage: str = "c1", **kwargs: Any) -> None:
         _single_crane_stage(stage)
         self.env, self.params = make(stage=stage, **kwargs)
+        self._flat = FlatParams.of(self.params)
         self.num_envs = num_envs
         self.single_observation_space = OBSERVATION_SPACE
         self.single_action_space = ACTION_SPACE
         self.observation_space = spaces.Box(-1.0, 1.0, (num_envs, OBS_SIZE), np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, (num_envs, 3), np.float32)
-        self._reset = jax.jit(jax.vmap(self.env.reset, in_axes=(0, None)))
-        self._step = jax.jit(jax.vmap(self.env.step, in_axes=(0, 0, 0, None)))
         self._key = jax.random.PRNGKey(0)
         self._state = None
-
-    def _learners(self) -> jax.Array:
-        return jnp.argmax(self.params.tasks.active[self._state.task], -1)
-
-    def _pick(self, x: jax.Array, crane: jax.Array) -> np.ndarray:
-        return np.asarray(jnp.take_along_axis(x, crane[:, None], 1)[:, 0])
 
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple:
         if seed is not None:
             self._key = jax.random.PRNGKey(seed)
-        self._key, key = jax.random.split(self._key)
-        obs, self._state = self._reset(jax.random.split(key, self.num_envs), self.params)
-        learner = self._learners()
-        obs = jnp.take_along_axis(obs, learner[:, None, None], 1)[:, 0]
-        return np.asarray(obs, np.float32), {}
+        self._key, self._state, obs = _reset_batch(self.env, self._flat, self._key, self.num_envs)
+        return jax.device_get(obs), {}
 
     def step(self, actions: np.ndarray) -> tuple:
         if self._state is None:
             raise LiftpathError("call reset() before step()")
-        learner = self._learners()
-        full = jnp.zeros((self.num_envs, self.env.n_cranes, 3))
-        full = jnp.where(
-            (jnp.arange(self.env.n_cranes)[None, :] == learner[:, None])[..., None],
-            jnp.asarray(actions, jnp.float32)[:, None, :],
-            full,
+        actions = np.asarray(actions, np.float32)
+        self._key, self._state, out = _step_batch(
+            self.env, self._flat, self._key, self._state, actions
         )
-        self._key, key = jax.random.split(self._key)
-        obs, self._state, reward, terminated, truncated, info = self._step(
-            jax.random.split(key, self.num_envs), self._state, full, self.params
-        )
-        next_learner = self._learners()
-        obs = jnp.take_along_axis(obs, next_learner[:, None, None], 1)[:, 0]
-        infos = {"success": np.asarray(info["success"]), "collision": np.asarray(info["collision"])}
-        return (
-            np.asarray(obs, np.float32),
-            self._pick(reward, learner),
-            np.asarray(terminated),
-            np.asarray(truncated),
-            infos,
-        )
+        obs, reward, terminated, truncated, success, collision, final_obs = jax.device_get(out)
+        ended = terminated | truncated
+        infos = {"success": success, "collision": collision, "final_obs": final_obs,
+                 "_final_obs": ended}  # fmt: skip
+        return obs, reward, terminated, truncated, infos
+
+
+@jit_on_flat_params(3)
+def _reset_batch(env: DualCraneEnv, params: EnvParams, key: jax.Array, n: int) -> tuple:
+    key, k = jax.random.split(key)
+    obs, state = jax.vmap(env.reset, in_axes=(0, None))(jax.random.split(k, n), params)
+    return key, state, _rows(obs, _learner(params, state.task))
+
+
+@jit_on_flat_params()
+def _step_batch(
+    env: DualCraneEnv, params: EnvParams, key: jax.Array, state: EnvState, actions: jax.Array
+) -> tuple:
+    """The whole batch one step, automatic resets included, seen from each crane that lifts."""
+    key, k = jax.random.split(key)
+    crane = _learner(params, state.task)
+    mine = jnp.arange(env.n_cranes) == crane[:, None]
+    full = jnp.where(mine[..., None], actions[:, None, :], 0.0)
+    step = jax.vmap(env.step, in_axes=(0, 0, 0, None))
+    obs, state, reward, terminated, truncated, info = step(
+        jax.random.split(k, actions.shape[0]), state, full, params
+    )
+    next_crane = _learner(params, state.task)
+    out = (_rows(obs, next_crane), _rows(reward, crane), terminated, truncated, info["success"],
+           info["collision"], _rows(info["final_obs"], crane))  # fmt: skip
+    return key, state, out
+
+
+def _rows(x: jax.Array, crane: jax.Array) -> jax.Array:
+    """Each environment's row of crane ``crane[i]`` from (N, n_cranes, ...)."""
+    return jnp.take_along_axis(x, crane.reshape(-1, *([1] * (x.ndim - 1))), 1)[:, 0]

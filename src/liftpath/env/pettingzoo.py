@@ -11,12 +11,12 @@ from __future__ import annotations
 from typing import Any
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 from pettingzoo import ParallelEnv
 
-from liftpath.env.core import _resolve_site, make
-from liftpath.env.gym import ACTION_SPACE, OBSERVATION_SPACE
+from liftpath.env.core import DualCraneEnv, _resolve_site, make
+from liftpath.env.gym import ACTION_SPACE, OBSERVATION_SPACE, FlatParams, jit_on_flat_params
+from liftpath.env.types import EnvParams, EnvState
 from liftpath.errors import LiftpathError
 
 
@@ -32,8 +32,7 @@ class DualCraneParallelEnv(ParallelEnv):
         self.env, self.params = make(stage=stage, site=site, **kwargs)
         self.possible_agents = [c.id for c in site.cranes]
         self.agents: list[str] = []
-        self._reset = jax.jit(self.env.reset)
-        self._step = jax.jit(self.env.step_no_reset)
+        self._flat = FlatParams.of(self.params)
         self._key = jax.random.PRNGKey(0)
         self._state = None
 
@@ -43,17 +42,13 @@ class DualCraneParallelEnv(ParallelEnv):
     def action_space(self, agent: str) -> Any:
         return ACTION_SPACE
 
-    def _obs(self, obs: jax.Array) -> dict[str, np.ndarray]:
-        return {a: np.asarray(obs[self.possible_agents.index(a)], np.float32) for a in self.agents}
-
     def reset(self, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
         if seed is not None:
             self._key = jax.random.PRNGKey(seed)
-        self._key, key = jax.random.split(self._key)
-        obs, self._state = self._reset(key, self.params)
-        active = np.asarray(self.params.tasks.active[int(self._state.task)])
+        self._key, self._state, out = _reset(self.env, self._flat, self._key)
+        obs, active = jax.device_get(out)
         self.agents = [a for a, on in zip(self.possible_agents, active, strict=True) if on]
-        return self._obs(obs), {a: {} for a in self.agents}
+        return self._per_agent(obs), {a: {} for a in self.agents}
 
     def step(self, actions: dict[str, np.ndarray]) -> tuple[dict, dict, dict, dict, dict]:
         if self._state is None:
@@ -61,21 +56,40 @@ class DualCraneParallelEnv(ParallelEnv):
         full = np.zeros((len(self.possible_agents), 3), np.float32)
         for agent, action in actions.items():
             full[self.possible_agents.index(agent)] = action
-        obs, self._state, reward, terminated, truncated, info = self._step(
-            self._state, jnp.asarray(full), self.params
-        )
+        self._state, out = _step(self.env, self._flat, self._state, full)
+        obs, reward, terminated, truncated, success, collision = jax.device_get(out)
         done_t, done_r = bool(terminated), bool(truncated)
-        out = (
-            self._obs(obs),
-            {a: float(reward[self.possible_agents.index(a)]) for a in self.agents},
+        info = {"success": bool(success), "collision": bool(collision)}
+        result = (
+            self._per_agent(obs),
+            self._per_agent(reward.astype(float)),
             {a: done_t for a in self.agents},
             {a: done_r for a in self.agents},
-            {a: {"success": bool(info["success"]), "collision": bool(info["collision"])}
-             for a in self.agents},
-        )  # fmt: skip
+            {a: dict(info) for a in self.agents},
+        )
         if done_t or done_r:
             self.agents = []
-        return out
+        return result
+
+    def _per_agent(self, rows: np.ndarray) -> dict:
+        index = self.possible_agents.index
+        return {a: rows[index(a)] for a in self.agents}
+
+
+# One jitted call per reset or step and one transfer back (see ``liftpath.env.gym``).
+
+
+@jit_on_flat_params()
+def _reset(env: DualCraneEnv, params: EnvParams, key: jax.Array) -> tuple:
+    key, k = jax.random.split(key)
+    obs, state = env.reset(k, params)
+    return key, state, (obs, params.tasks.active[state.task])
+
+
+@jit_on_flat_params()
+def _step(env: DualCraneEnv, params: EnvParams, state: EnvState, actions: jax.Array) -> tuple:
+    obs, state, reward, terminated, truncated, info = env.step_no_reset(state, actions, params)
+    return state, (obs, reward, terminated, truncated, info["success"], info["collision"])
 
 
 def parallel_env(stage: str = "c3", **kwargs: Any) -> DualCraneParallelEnv:
