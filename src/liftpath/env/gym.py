@@ -82,12 +82,11 @@ class TowerCraneEnv(gymnasium.Env):
             raise LiftpathError("call reset() before step()")
         action = np.asarray(action, np.float32)
         self._state, out = _step_one(self.env, self._flat, self._state, self._crane, action)
-        obs, reward, terminated, truncated, success, collision, clearance, crane = jax.device_get(
-            out
-        )
+        out = np.asarray(out)
+        reward, terminated, truncated, success, collision, clearance, crane = out[OBS_SIZE:]
         info = {"crane": int(crane), "success": bool(success), "collision": bool(collision),
                 "external_clearance": float(clearance)}  # fmt: skip
-        return obs, float(reward), bool(terminated), bool(truncated), info
+        return out[:OBS_SIZE], float(reward), bool(terminated), bool(truncated), info
 
 
 # One jitted call per reset or step, and one transfer of what the wrappers hand back: each JAX
@@ -136,9 +135,15 @@ def _step_one(
 ) -> tuple:
     full = jnp.zeros((env.n_cranes, 3), jnp.float32).at[crane].set(action)
     obs, state, reward, terminated, truncated, info = env.step_no_reset(state, full, params)
-    out = (obs[crane], reward[crane], terminated, truncated, info["success"], info["collision"],
-           info["external_clearance"][crane], crane)  # fmt: skip
-    return state, out
+    figures = (reward[crane], terminated, truncated, info["success"], info["collision"],
+               info["external_clearance"][crane], crane)  # fmt: skip
+    return state, one_array(obs[crane], *figures)
+
+
+def one_array(*parts: jax.Array) -> jax.Array:
+    """Observations and figures as one float32 vector: fetching each array on its own costs
+    about 25 us."""
+    return jnp.concatenate([jnp.ravel(x).astype(jnp.float32) for x in parts])
 
 
 def _learner(params: EnvParams, task: jax.Array) -> jax.Array:

@@ -15,7 +15,14 @@ import numpy as np
 from pettingzoo import ParallelEnv
 
 from liftpath.env.core import DualCraneEnv, _resolve_site, make
-from liftpath.env.gym import ACTION_SPACE, OBSERVATION_SPACE, FlatParams, jit_on_flat_params
+from liftpath.env.gym import (
+    ACTION_SPACE,
+    OBSERVATION_SPACE,
+    FlatParams,
+    jit_on_flat_params,
+    one_array,
+)
+from liftpath.env.observe import OBS_SIZE
 from liftpath.env.types import EnvParams, EnvState
 from liftpath.errors import LiftpathError
 
@@ -57,7 +64,10 @@ class DualCraneParallelEnv(ParallelEnv):
         for agent, action in actions.items():
             full[self.possible_agents.index(agent)] = action
         self._state, out = _step(self.env, self._flat, self._state, full)
-        obs, reward, terminated, truncated, success, collision = jax.device_get(out)
+        n = len(self.possible_agents)
+        out = np.asarray(out)
+        obs, reward = out[: n * OBS_SIZE].reshape(n, OBS_SIZE), out[n * OBS_SIZE : n * OBS_SIZE + n]
+        terminated, truncated, success, collision = out[n * OBS_SIZE + n :]
         done_t, done_r = bool(terminated), bool(truncated)
         info = {"success": bool(success), "collision": bool(collision)}
         result = (
@@ -89,7 +99,8 @@ def _reset(env: DualCraneEnv, params: EnvParams, key: jax.Array) -> tuple:
 @jit_on_flat_params()
 def _step(env: DualCraneEnv, params: EnvParams, state: EnvState, actions: jax.Array) -> tuple:
     obs, state, reward, terminated, truncated, info = env.step_no_reset(state, actions, params)
-    return state, (obs, reward, terminated, truncated, info["success"], info["collision"])
+    figures = (terminated, truncated, info["success"], info["collision"])
+    return state, one_array(obs, reward, *figures)
 
 
 def parallel_env(stage: str = "c3", **kwargs: Any) -> DualCraneParallelEnv:
