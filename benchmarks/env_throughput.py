@@ -6,6 +6,7 @@ on one JAX device, whose kernels XLA splits over the cores itself, and with the 
 one host device per core (``jax.pmap``), each running its share of the environments whole.
 The host devices need an XLA flag set before JAX starts, which slows the one-device case, so
 that half runs in a child process (``--split``).
+Then the standard-API wrappers beside the core (``api_throughput.py``, its own section).
 Run: python benchmarks/env_throughput.py [--quick]
 """
 
@@ -25,6 +26,7 @@ if "--split" in sys.argv:  # the host devices are fixed when JAX starts
 import jax
 import numpy as np
 
+import api_throughput
 import liftpath.env as lenv
 from record import median_seconds, record
 
@@ -113,6 +115,9 @@ def main() -> None:
     ]
     if not quick:
         record("Environment throughput", lines)
+        api_lines, _ = api_throughput.rows()
+        print("\n".join(api_lines))
+        record("Standard-API throughput", api_lines)
 
 
 if __name__ == "__main__":
