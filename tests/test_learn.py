@@ -63,6 +63,17 @@ def test_the_update_step_is_traced_once(c1):
     assert all(np.isfinite(np.asarray(v)).all() for v in metrics.values())
 
 
+def test_the_noise_floor_falls_linearly_between_its_two_step_counts(c1):
+    env, _ = c1
+    cfg = dataclasses.replace(
+        TINY, min_log_std=-1.0, min_log_std_final=-3.0, floor_falls_from=2560, floor_falls_to=5120
+    )
+    ppo = PPO(cfg, env)  # 256 env steps an update
+    floors = [float(ppo._floor(jnp.int32(u))) for u in (0, 10, 15, 20, 40)]
+    assert floors == pytest.approx([-1.0, -1.0, -2.0, -3.0, -3.0])
+    assert float(PPO(TINY, env)._floor(jnp.int32(40))) == TINY.min_log_std
+
+
 @pytest.mark.parametrize("num_envs", [16, 12])  # 12: environments that do not split in 4 groups
 def test_minibatches_split_the_rollout_into_equal_parts_with_every_step_in_each(c1, num_envs):
     env, _ = c1

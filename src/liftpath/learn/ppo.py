@@ -14,6 +14,7 @@ and C2 no network runs on the steps of a crane that does not work.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field, fields
 
 import chex
@@ -66,6 +67,13 @@ class PPOConfig:
     """initial log standard deviation of the action Gaussian (learned afterwards)"""
     min_log_std: float = -5.0
     """floor of the exploration noise's log standard deviation while training"""
+    min_log_std_final: float | None = None
+    """where the floor falls to, linearly from ``floor_falls_from`` to ``floor_falls_to`` env
+    steps of the stage (None: it stays at ``min_log_std``)"""
+    floor_falls_from: int = 0
+    """env steps of the stage at which the floor starts to fall"""
+    floor_falls_to: int = 0
+    """env steps of the stage at which it reaches ``min_log_std_final``"""
     normalize_obs: bool = True
     """normalise observations by running mean and variance (carried from stage to stage)"""
     normalize_reward: bool = True
@@ -268,20 +276,32 @@ class PPO:
             ]
         )
 
-    def _apply(self, nets: dict, stats: dict, obs: chex.Array) -> tuple:
-        """The networks' outputs, the exploration noise held at ``min_log_std`` or above."""
+    def _apply(self, nets: dict, stats: dict, obs: chex.Array, floor: chex.Array) -> tuple:
+        """The networks' outputs, the exploration noise's log standard deviation held at
+        ``floor`` or above."""
         mean, log_std, value = nn.apply(nets, stats, obs)
-        return mean, jnp.maximum(log_std, self.cfg.min_log_std), value
+        return mean, jnp.maximum(log_std, floor), value
+
+    def _floor(self, update: chex.Array) -> chex.Array:
+        """The noise floor after ``update`` updates of the stage (see ``min_log_std_final``)."""
+        cfg = self.cfg
+        if cfg.min_log_std_final is None:
+            return jnp.float32(cfg.min_log_std)
+        steps = update.astype(jnp.float32) * cfg.batch_size
+        span = max(cfg.floor_falls_to - cfg.floor_falls_from, 1)
+        fallen = jnp.clip((steps - cfg.floor_falls_from) / span, 0.0, 1.0)
+        return cfg.min_log_std + fallen * (cfg.min_log_std_final - cfg.min_log_std)
 
     def _rollout(self, ts: TrainState, env_params: object, beta: chex.Array, teacher: bool):
         cfg = self.cfg
         params = lane_params(env_params)
+        floor = self._floor(ts.update)
 
         def body(carry: tuple, _: None) -> tuple:
             env_state, obs, ret_acc, ret_stats, key = carry
             key, k_act, k_mix, k_step = jax.random.split(key, 4)
             mask = self._mask(env_state)
-            mean, log_std, value = self._apply(ts.nets, ts.stats, obs)
+            mean, log_std, value = self._apply(ts.nets, ts.stats, obs, floor)
             action = mean + jnp.exp(log_std) * jax.random.normal(k_act, mean.shape)
             if teacher:
                 expert = self._expert(env_state, params)
@@ -388,9 +408,9 @@ class PPO:
         group_at = (jnp.arange(count)[:, None] + t) % count  # (count, steps)
         return (t[:, None] * envs + groups[group_at]).reshape(count, -1)
 
-    def _ppo_loss(self, nets: dict, stats: dict, mb: dict) -> tuple:
+    def _ppo_loss(self, nets: dict, stats: dict, mb: dict, floor: chex.Array) -> tuple:
         cfg = self.cfg
-        mean, log_std, value = self._apply(nets, stats, mb["obs"])
+        mean, log_std, value = self._apply(nets, stats, mb["obs"], floor)
         logp = nn.log_prob(mean, log_std, mb["action"])
         w = mb["mask"].astype(jnp.float32)  # (M, n)
         count = jnp.maximum(jnp.sum(w, 0), 1.0)
@@ -453,14 +473,15 @@ class PPO:
         ts, traj = self._rollout(ts, env_params, jnp.float32(0.0), teacher=False)
         adv, ret = self._gae(ts, traj)
         batch = {k: traj[k] for k in ("obs", "action", "logp", "mask")} | {"adv": adv, "ret": ret}
-        loss_fn, extra = self._ppo_loss, {}
+        floor = self._floor(ts.update)
+        loss_fn, extra = functools.partial(self._ppo_loss, floor=floor), {}
         if "buffer" in ts.imitation and cfg.bc.strength > 0:
             key, k_demo = jax.random.split(ts.key)
             ts = ts.replace(key=key)
             shape = (cfg.num_steps, self.envs_per_lane)
             batch |= bclib.sample_rows(ts.imitation["buffer"], k_demo, shape)
             weight = bclib.weight_at(cfg.bc, ts.update.astype(jnp.float32) * cfg.batch_size)
-            loss_fn = self._with_bc(weight)
+            loss_fn = self._with_bc(weight, floor)
             extra["bc_weight"] = weight
         ts, aux = self._epochs(ts, batch, loss_fn, self.tx)
         if "disc" in ts.imitation:
@@ -468,11 +489,11 @@ class PPO:
             aux |= gail_aux
         return self._finish(ts, traj), self._episode_metrics(traj) | aux | extra
 
-    def _with_bc(self, weight: chex.Array) -> object:
+    def _with_bc(self, weight: chex.Array, floor: chex.Array) -> object:
         """PPO's loss plus ``weight`` x the cloning loss of the minibatch's demonstration rows."""
 
         def loss(nets: dict, stats: dict, mb: dict) -> tuple:
-            total, aux = self._ppo_loss(nets, stats, mb)
+            total, aux = self._ppo_loss(nets, stats, mb, floor)
             cloning = bclib.bc_loss(
                 nets, stats, mb["demo_obs"], mb["demo_action"], mb["demo_weight"], self.cfg.bc.loss
             )
