@@ -517,7 +517,7 @@ def _compiled(
     the same shapes share one compilation)."""
     ppo = PPO(config, lanes)
     return _Programs(
-        init=jax.jit(ppo.init),
+        init=ppo.init,  # jitted, a C1 run of seed 1 hung in XLA at its first held-out check
         chunk=jax.jit(lambda ts, p: ppo.updates(ts, p, per_chunk)),
         bc=jax.jit(lambda ts, p: ppo.bc_updates(ts, p, config.bc_updates)),
         pretrain=jax.jit(ppo.pretrain),
@@ -526,7 +526,7 @@ def _compiled(
 
 
 class _Programs(NamedTuple):
-    init: Callable  # (key, lane params, carry, demos) -> TrainState
+    init: Callable  # (key, lane params, carry, demos) -> TrainState (not jitted, see above)
     chunk: Callable  # (TrainState, lane params) -> (TrainState, metrics of each update)
     bc: Callable  # (TrainState, lane params) -> (TrainState, metrics): the cloning warm start
     pretrain: Callable  # TrainState -> (TrainState, losses): cloning of demonstrations
