@@ -143,6 +143,8 @@ def rows() -> tuple[list[str], dict]:
     }
     sb3 = sb3_rates()
     ratio = figures["vector"] / figures["core"]
+    ref = sb3["dummy"] if sb3 else None
+    versions = f"{ref['sb3_version']}, torch {ref['torch_version']}" if ref else "not installed"
     lines = [
         "| interface | stage | steps per second | against |",
         "|---|---|---:|---|",
@@ -170,8 +172,7 @@ def rows() -> tuple[list[str], dict]:
         "",
         "Random actions; the Gymnasium and PettingZoo rows time 5,000 `step` calls (and the "
         "resets of episodes that end), the vector rows 200 steps of the batch; medians of 3. "
-        "Stable-Baselines3 "
-        f"{'(' + sb3['dummy']['sb3_version'] + ', torch ' + sb3['dummy']['torch_version'] + ')' if sb3 else '(not installed)'}"  # noqa: E501
+        f"Stable-Baselines3 ({versions})"
         f": PPO with actor and critic tanh MLPs {list(SB3_SHAPE['hidden'])}, "
         f"{SB3_SHAPE['num_steps']} steps per environment per rollout, {SB3_SHAPE['epochs']} "
         "epochs, minibatches of a quarter of the rollout; only `model.learn` timed. "

@@ -512,12 +512,12 @@ def _make_lanes(
 @functools.lru_cache(maxsize=16)
 def _compiled(
     config: PPOConfig, lanes: Lanes, eval_env: DualCraneEnv, n_eval: int, per_chunk: int
-) -> tuple:
+) -> _Programs:
     """The jitted programs of one PPO config (environment values are arguments, so stages with
     the same shapes share one compilation)."""
     ppo = PPO(config, lanes)
     return _Programs(
-        init=ppo.init,  # jitted, a C1 run of seed 1 hung in XLA at its first held-out check
+        init=ppo.init,  # not jitted: jitted, a C1 run of seed 1 hung in XLA at its first check
         chunk=jax.jit(lambda ts, p: ppo.updates(ts, p, per_chunk)),
         bc=jax.jit(lambda ts, p: ppo.bc_updates(ts, p, config.bc_updates)),
         pretrain=jax.jit(ppo.pretrain),
@@ -526,7 +526,7 @@ def _compiled(
 
 
 class _Programs(NamedTuple):
-    init: Callable  # (key, lane params, carry, demos) -> TrainState (not jitted, see above)
+    init: Callable  # (key, lane params, carry, demos) -> TrainState
     chunk: Callable  # (TrainState, lane params) -> (TrainState, metrics of each update)
     bc: Callable  # (TrainState, lane params) -> (TrainState, metrics): the cloning warm start
     pretrain: Callable  # TrainState -> (TrainState, losses): cloning of demonstrations
