@@ -246,6 +246,8 @@ class Certificate:
     reason: str = ""
     bad_segment: int = -1
     """the first path segment that failed (-1: none, or not a path)"""
+    bad_time: float = math.nan
+    """the time of the first sample or step that failed (timed motions; nan: none)"""
 
 
 def certify_path(
@@ -290,6 +292,88 @@ def certify_path(
             pieces.append(q[i] + s * (q[i + 1] - q[i]))
             new_seg += [seg[i]] * n
         q, seg = np.concatenate(pieces), np.asarray(new_seg, int)
+    raise AssertionError("unreachable")
+
+
+# TIMED MOTIONS: AS THE CRANE PERFORMS THEM
+
+
+def travel_bound(
+    r: float, dt: np.ndarray, v0: np.ndarray, v1: np.ndarray, motion: object
+) -> np.ndarray:
+    """(S-1,) bound on the displacement of any point of a crane in steps of dt (S-1,) that start
+    and end at speeds v0, v1 (S-1, 3): per axis, a speed that changes at most at the axis's
+    acceleration limit covers at most dt (|v0| + |v1|) / 2 + a dt² / 4, and never more than its
+    top speed times dt; the slew weighted by R."""
+    a, top = np.asarray(motion.a_max, float), np.asarray(motion.v_max, float)
+    dt = dt[:, None]
+    axis = np.minimum(dt * 0.5 * (np.abs(v0) + np.abs(v1)) + a * dt * dt / 4, top * dt)
+    return r * axis[:, 0] + axis[:, 1] + axis[:, 2]
+
+
+def certify_motion(
+    checker: Checker,
+    k: int,
+    motion: object,
+    exempt: tuple[tuple[float, float], ...] = (),
+    delta: float = DELTA,
+    refine: int = 2,
+) -> Certificate:
+    """Certify crane k's timed motion (``duration``, ``sample(t) -> (q, v)``, ``v_max``,
+    ``a_max``) as it is performed, against the checker's scene.
+
+    Samples are placed in time so that no step's displacement bound (``travel_bound``) exceeds
+    ``delta`` at top speed, and refined where the bound is not enough, exactly as for straight
+    paths: a corner cut into an obstacle between two samples is found whatever shape the motion
+    takes. ``exempt`` intervals of time (a vertical approach, certified by its swept boxes) are
+    not checked: a step with both ends in one of them is skipped, and so is a sample inside one
+    (its ends too where they are the motion's start or end: the pick-up and set-down points).
+    """
+    loaded = bool(checker.loaded[k])
+    r = reach_radius(checker.scene, k, loaded)
+    top = r * motion.v_max[0] + motion.v_max[1] + motion.v_max[2]
+    n = max(2, math.ceil(motion.duration * top / delta) + 1)
+    edges = [t for span in exempt for t in span]
+    t = np.unique(np.r_[np.linspace(0.0, motion.duration, n), edges])
+    clr, sep = checker.rules
+    total = 0
+    for level in range(refine + 1):
+        q, v = motion.sample(t)
+        inside = np.zeros(len(t), bool)
+        for t0, t1 in exempt:  # its ends are checked, unless they are the motion's own
+            after = (t > t0 + 1e-9) | (t0 <= 1e-9)
+            before = (t < t1 - 1e-9) | (t1 >= motion.duration - 1e-9)
+            inside |= after & before & (t >= t0 - 1e-9) & (t <= t1 + 1e-9)
+        ends_in = np.zeros(len(t) - 1, bool)
+        for t0, t1 in exempt:
+            within = (t >= t0 - 1e-9) & (t <= t1 + 1e-9)
+            ends_in |= within[:-1] & within[1:]
+        ext, inn = checker.query_moving(k, q)
+        total += len(q)
+        d = travel_bound(r, np.diff(t), v[:-1], v[1:], motion)
+        if loaded:
+            d = d + corridor_risk(checker.scene, k, q)
+        bad_state = np.zeros(len(t), bool)
+        bad_step = np.zeros(len(t) - 1, bool)
+        for c, thr in [(ext[:, k], clr)] + [(inn[:, p], sep) for p in range(inn.shape[1])]:
+            bad_state |= c < thr
+            bad_step |= 0.5 * (c[:-1] + c[1:] - d) < thr
+        bad_state &= ~inside
+        bad_step &= ~ends_in
+        checked = ~inside
+        min_ext = float(ext[checked, k].min())
+        min_int = float(inn[checked].min()) if inn.size else FAR
+        if bad_state.any():
+            at = float(t[np.argmax(bad_state)])
+            return Certificate(False, min_ext, min_int, total, "a sample breaks a rule", -1, at)
+        if not bad_step.any():
+            return Certificate(True, min_ext, min_int, total)
+        if level == refine:
+            at = float(t[np.argmax(bad_step)])
+            return Certificate(False, min_ext, min_int, total, "motion not certified", -1, at)
+        steps = np.flatnonzero(bad_step)
+        extra = t[steps, None] + np.diff(t)[steps, None] * np.array([0.25, 0.5, 0.75])
+        t = np.unique(np.r_[t, extra.ravel()])
     raise AssertionError("unreachable")
 
 

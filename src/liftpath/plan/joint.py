@@ -289,7 +289,7 @@ def plan_joint(site: Site, modules: tuple[str, ...], config: PlanConfig) -> Outc
         r = results[c]
         r.ok, r.trajectory = True, traj
         r.t_pick, r.t_release = float(t_pick[c]), float(t_release[c])
-        r.path_length = hook_length(cranes[c], traj.waypoints)
+        r.path_length = hook_length(cranes[c], traj)
     timed_scene = leg_scene(site, tuple(order), ())
     timed = Checker(timed_scene, start, flags)
     speed = sum(radius[c] * cranes[c].max_speed[0] + 2.0 for c in range(2))

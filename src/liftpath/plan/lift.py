@@ -12,12 +12,13 @@ A lift of module m by crane k, from the crane's configuration q_start:
 Travel legs are planned with the modules waiting on the trucks as obstacles (the own one too while
 the hook is empty) and every other crane at rest; each planner's path is shortened (every shortcut
 certified) and certified again before it is kept. A leg that finds no certified path within its
-time budget fails the lift: no lift is ever returned through an obstacle.
+time budget fails the lift: no lift is ever returned through an obstacle. The two halves of the
+lift (start to pick, pick to set-down) are then blended and timed by TOPP-RA (``plan.smooth``)
+and certified again as timed motions.
 """
 
 from __future__ import annotations
 
-import itertools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -25,8 +26,15 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from liftpath.crane.kinematics import hook_point_for, inverse_kinematics
-from liftpath.plan.certificate import Certificate, Checker, certify_descent, certify_path
-from liftpath.plan.timing import Trajectory, concat, time_path, unwrap_path, wrap
+from liftpath.plan.certificate import (
+    Certificate,
+    Checker,
+    certify_descent,
+    certify_motion,
+    certify_path,
+)
+from liftpath.plan.smooth import approach_half, smooth_half
+from liftpath.plan.timing import Chain, unwrap_path, wrap
 from liftpath.site.model import Crane, Site
 
 PRE_APPROACH_M = 0.3
@@ -151,7 +159,8 @@ class LiftResult:
     crane: str
     module: str
     ok: bool
-    trajectory: Trajectory | None = None
+    trajectory: Chain | None = None
+    """the timed lift (a ``Chain``; the joint planner gives ``timing.Trajectory`` per crane)"""
     t_pick: float = 0.0
     t_release: float = 0.0
     reason: str = ""
@@ -173,7 +182,8 @@ def plan_lift(
     config: PlanConfig,
 ) -> LiftResult:
     """Plan crane k's lift of ``module_id`` from q_start. ``checkers``: the empty leg's scene and
-    the loaded leg's scene (see ``liftpath.plan.coordinate``)."""
+    the loaded leg's scene (see ``liftpath.plan.coordinate``). The certified paths become a smooth,
+time-optimal lift (``smooth_lift``); the planning time includes that."""
     t0 = time.perf_counter()
     crane = site.cranes[k]
     pts = lift_points(site, crane, module_id)
@@ -216,43 +226,64 @@ def plan_lift(
             break
         paths.append(unwrap_path(path))
         certs.append(cert)
-    result.planning_time_s = time.perf_counter() - t0
     if len(paths) < 2:
+        result.planning_time_s = time.perf_counter() - t0
         return result
-    legs = [
-        time_path(crane, paths[0]),
-        time_path(crane, np.stack([pts.pre_pick, pts.q_pick])),
-        time_path(crane, np.stack([pts.q_pick, pts.pre_pick])),
-        time_path(crane, paths[1]),
-        time_path(crane, np.stack([pts.pre_place, pts.q_place])),
-    ]
-    traj = concat(legs)
-    ends = np.cumsum([leg.duration for leg in legs])
+    traj, t_pick, timed = smooth_lift(checkers, k, crane, pts, paths, config.delta_m)
+    result.planning_time_s = time.perf_counter() - t0
     result.ok = True
     result.trajectory = traj
-    result.t_pick, result.t_release = float(ends[1]), float(ends[4])
-    result.path_length = hook_length(crane, traj.waypoints)
-    result.min_external_m = min(c.min_external for c in certs)  # travel (rule: 0.6 m)
-    result.min_internal_m = min(c.min_internal for c in certs + approaches)
-    result.stats["approach_min_clearance_m"] = min(c.min_external for c in approaches)
+    result.t_pick, result.t_release = t_pick, traj.duration
+    result.path_length = hook_length(crane, traj)
+    travel = [c.min_external for c in certs] + [c.min_external for c in timed]
+    result.min_external_m = min(travel)  # travel (rule: 0.6 m)
+    result.min_internal_m = min(c.min_internal for c in certs + timed + approaches)
     result.stats = {
-        "waypoints": len(traj.waypoints),
-        "states_checked": sum(c.samples for c in certs),
+        "approach_min_clearance_m": min(c.min_external for c in approaches),
+        "waypoints": sum(len(p) for p in paths),
+        "states_checked": sum(c.samples for c in certs + timed),
     }
     return result
 
 
-def hook_length(crane: Crane, waypoints: np.ndarray, per_segment: int = 20) -> float:
-    """Length [m] of the hook's path along straight segments in q between waypoints."""
-    s = np.linspace(0, 1, per_segment + 1)[:, None]
-    total = 0.0
-    for a, b in itertools.pairwise(waypoints):
-        q = a + s * (b - a)
-        x = q[:, 1] * np.cos(q[:, 0])
-        y = q[:, 1] * np.sin(q[:, 0])
-        pts = np.stack([x, y, -q[:, 2]], -1)
-        total += float(np.linalg.norm(np.diff(pts, axis=0), axis=-1).sum())
-    return total
+def smooth_lift(
+    checkers: tuple[Checker, Checker],
+    k: int,
+    crane: Crane,
+    pts: LiftPoints,
+    paths: list[np.ndarray],
+    delta: float,
+) -> tuple[Chain, float, list[Certificate]]:
+    """A lift's two halves (start to pick, pick to set-down) blended and timed optimally
+    (``plan.smooth``), each certified as timed; the chain, the pick's time and the certificates
+    of the blended motions."""
+    halves = []
+    for checker, path, pick, place in (
+        (checkers[0], paths[0], None, (pts.pre_pick, pts.q_pick)),
+        (checkers[1], paths[1], (pts.pre_pick, pts.q_pick), (pts.pre_place, pts.q_place)),
+    ):
+
+        def certify(p: np.ndarray, checker: Checker = checker) -> bool:
+            return certify_path(checker, k, p, delta).ok
+
+        def certify_timed(motion: object, exempt: tuple, checker: Checker = checker) -> object:
+            return certify_motion(checker, k, motion, exempt, delta)
+
+        halves.append(
+            smooth_half(approach_half(certify, crane, path, pick, place), crane, certify_timed)
+        )
+    v, a = np.asarray(crane.max_speed, float), np.asarray(crane.max_accel, float)
+    chain = Chain(tuple(m for m, _, _ in halves), v, a)
+    return chain, halves[0][0].duration, [c for _, c, _ in halves if c is not None]
+
+
+def hook_length(crane: Crane, motion: object, dt: float = 0.1) -> float:
+    """Length [m] of the hook's path along a timed motion, sampled every dt seconds."""
+    q, _ = motion.sample(np.r_[np.arange(0.0, motion.duration, dt), motion.duration])
+    x = q[:, 1] * np.cos(q[:, 0])
+    y = q[:, 1] * np.sin(q[:, 0])
+    pts = np.stack([x, y, -q[:, 2]], -1)
+    return float(np.linalg.norm(np.diff(pts, axis=0), axis=-1).sum())
 
 
 __all__ = ["LegProblem", "LiftResult", "PlanConfig", "lift_points", "plan_lift", "wrap"]

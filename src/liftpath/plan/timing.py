@@ -1,8 +1,12 @@
-"""Time parameterisation: paths in q = (slew, trolley, hook depth) to timed trajectories.
+"""Rest-to-rest timing, the lower bound, and chains of timed motions.
 
-Every move is a trapezoidal velocity profile (accelerate at the limit, cruise at most at top
-speed, brake at the limit; a triangle where the move is too short to reach top speed). Along a
-path the crane stops at every waypoint, and within a segment the three axes are synchronised: one
+Lifts are timed without stops by ``plan.smooth`` (TOPP-RA along blended paths); this module
+times a path rest to rest (the joint planner's segments, and the fallback where no blend
+certifies), gives the lower bound every benchmark compares with, and chains timed motions.
+
+Every rest-to-rest move is a trapezoidal velocity profile (accelerate at the limit, cruise at
+most at top speed, brake at the limit; a triangle where the move is too short to reach top speed).
+Along a path the crane stops at every waypoint, and within a segment the three axes are synchronised: one
 path parameter s goes from 0 to 1 on a trapezoid whose speed and acceleration limits are the
 tightest of the axes' (v_i / |Δq_i|, a_i / |Δq_i|), so all three start and arrive together, no
 axis exceeds its limits, and q moves on the straight segment between the waypoints: exactly the
@@ -157,6 +161,46 @@ class Trajectory:
         if self.limits is not None:
             limits = np.insert(self.limits, index, [1.0, 1.0], 0)
         return Trajectory(wp, times, self.v_max, self.a_max, limits)
+
+
+@dataclass(frozen=True)
+class Chain:
+    """Motions one after the other, each starting where the last one ends, after a wait at the
+    start. A motion is anything with ``duration`` and ``sample(t) -> (q, v)`` on its own clock
+    (a ``Trajectory``, a ``plan.smooth.Smooth``)."""
+
+    parts: tuple
+    v_max: np.ndarray
+    a_max: np.ndarray
+    delay: float = 0.0
+
+    @property
+    def times(self) -> np.ndarray:
+        """(parts + 1,) when each part starts, and when the last ends [s]"""
+        return self.delay + np.r_[0.0, np.cumsum([p.duration for p in self.parts])]
+
+    @property
+    def duration(self) -> float:
+        return float(self.times[-1])
+
+    def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """q (T, 3) (slew wrapped) and velocity (T, 3) at times t; at rest outside the chain."""
+        t = np.asarray(t, float)
+        starts = self.times
+        part = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(self.parts) - 1)
+        q, v = np.zeros((len(t), 3)), np.zeros((len(t), 3))
+        for i, p in enumerate(self.parts):
+            mask = part == i
+            if mask.any():
+                q[mask], v[mask] = p.sample(np.maximum(t[mask] - starts[i], 0.0))
+        v[t < self.delay] = 0.0
+        return q, v
+
+    def with_wait(self, index: int, wait: float) -> Chain:
+        """The same chain with a hold of ``wait`` seconds at its start (``index`` 0 only)."""
+        if index != 0:
+            raise ValueError("Chain.with_wait: a chain waits at its start only")
+        return Chain(self.parts, self.v_max, self.a_max, self.delay + wait)
 
 
 def unwrap_path(path: np.ndarray) -> np.ndarray:
