@@ -1,6 +1,6 @@
 """Planner benchmark on the case study: every method on the same lifts, recorded in BENCHMARKS.md.
 
-    python benchmarks/planners.py [--lifts 5] [--seed 0] [--budget 5]
+    python benchmarks/planners.py [--lifts 8] [--seed 0] [--budget 5]
 
 The ``rl`` row is the scripted operator until trained policies ship (labelled so: it is NOT RL).
 """
@@ -18,7 +18,7 @@ from record import record
 
 def main() -> None:
     parser = argparse.ArgumentParser()
-    parser.add_argument("--lifts", type=int, default=5)
+    parser.add_argument("--lifts", type=int, default=8)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--budget", type=float, default=5.0)
     parser.add_argument("--methods", default="rl,astar,rrtstar,ga,joint")

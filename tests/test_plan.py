@@ -104,6 +104,24 @@ def test_rl_rolls_out_a_policy_callable_through_the_environment(site):
     assert result.plan.metrics["status"] == "failed"
 
 
+def test_the_jitted_rollout_plans_what_the_step_by_step_one_plans(site):
+    from liftpath.plan.rl import load_policy, rollout_plan
+
+    bundled = load_policy("bundled", 2)
+    assert bundled.jax_policy is not None  # ONNX models beside the networks they came from
+
+    def onnx_only(obs):  # the same ONNX models, stepped through onnxruntime
+        return bundled(obs)
+
+    lifts = tuple(site.current_lifts)
+    fast, ok, _, _ = rollout_plan(site, lifts, bundled)
+    slow, ok_slow, _, _ = rollout_plan(site, lifts, onnx_only)
+    assert ok and ok_slow
+    for a, b in zip(fast.cranes, slow.cranes, strict=True):
+        assert [(e.kind, e.t) for e in a.events] == [(e.kind, e.t) for e in b.events]
+        np.testing.assert_allclose(a.q, b.q, atol=1e-3)
+
+
 runner = CliRunner()
 
 
@@ -170,7 +188,12 @@ def test_the_benchmark_writes_a_table_for_every_method(tmp_path):
     labels = [r["label"] for r in data["rows"]]
     assert labels == ["rl", "astar"]  # the rl row runs the bundled trained policies
     md = (tmp_path / "benchmark.md").read_text()
-    assert "| method |" in md and "ratio to lower bound" in md
+    assert "| method |" in md and "ratio to lower bound" in md and "ratio to best known" in md
+    # the best known time of each lift is one of the methods' own: nobody beats it
+    assert set(data["best_known"]) == set(data["tasks"][0])
+    assert {b["method"] for b in data["best_known"].values()} <= {"rl", "astar"}
+    ratios = [r["best_known_ratio"] for r in data["rows"] if r["success_rate"] > 0]
+    assert ratios and min(ratios) >= 1.0 - 1e-9
 
 
 def test_the_joint_planner_moves_both_cranes_at_once_and_keeps_them_apart(site):

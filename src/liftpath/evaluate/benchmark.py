@@ -8,9 +8,11 @@ only. Every method gets the same budget per lift; a task that is not planned
 within it counts as a failure, and so does a plan whose clearance timeline breaks a rule.
 
 Columns (means over the successful tasks): success rate; planning time (median, 95th percentile,
-all tasks); lift time (per crane, start to release) and its ratio to the time-optimal lower bound
-(``lower_bound_time``); hook path length; energy; least external and internal clearance from the
-clearance engine's timeline; smoothness (mean change of the commands per second).
+all tasks); lift time (per crane, start to release), its ratio to the time-optimal lower bound
+(``lower_bound_time``, which ignores obstacles and corridors) and to the best known time of the
+same lift (the least any method of the run found); hook path length; energy; least external and
+internal clearance from the clearance engine's timeline; smoothness (mean change of the commands
+per second).
 """
 
 from __future__ import annotations
@@ -56,15 +58,37 @@ def _percentile(values: list[float], p: float) -> float:
     return float(np.percentile(values, p)) if values else float("nan")
 
 
-def summarise(row: Row) -> dict:
-    """One table row as plain data."""
+def _lifts(row: Row) -> list[dict]:
+    """The per-crane metrics of the row's successful tasks."""
+    return [c for r in row.runs if r["ok"] for c in r["metrics"]["cranes"].values()]
+
+
+def best_known(rows: list[Row]) -> dict[str, dict]:
+    """Per module lifted: the least lift time any method found, and which."""
+    best: dict[str, dict] = {}
+    for row in rows:
+        for c in _lifts(row):
+            if c["completed"] and c["lift_time_s"] < best.get(c["module"], {}).get(
+                "lift_time_s", 1e18
+            ):
+                best[c["module"]] = {"lift_time_s": c["lift_time_s"], "method": row.method}
+    return best
+
+
+def summarise(row: Row, best: dict[str, dict] | None = None) -> dict:
+    """One table row as plain data (``best``: ``best_known`` of every row, for the ratio to it)."""
     ok = [r for r in row.runs if r["ok"]]
-    per_crane = [c for r in ok for c in r["metrics"]["cranes"].values()]
+    per_crane = _lifts(row)
+    best = best or {}
     times = [r["planning_time_s"] for r in row.runs]
 
     def mean(values: list[float | None]) -> float | None:
         values = [v for v in values if v is not None]
         return float(statistics.fmean(values)) if values else None
+
+    def median(values: list[float | None]) -> float | None:
+        values = [v for v in values if v is not None]
+        return float(statistics.median(values)) if values else None
 
     return {
         "method": row.method,
@@ -75,6 +99,14 @@ def summarise(row: Row) -> dict:
         "planning_time_p95_s": _percentile(times, 95),
         "lift_time_s": mean([c["lift_time_s"] for c in per_crane]),
         "time_ratio": mean([c.get("time_ratio") for c in per_crane]),
+        "time_ratio_median": median([c.get("time_ratio") for c in per_crane]),
+        "best_known_ratio": mean(
+            [
+                c["lift_time_s"] / best[c["module"]]["lift_time_s"]
+                for c in per_crane
+                if c["module"] in best
+            ]
+        ),
         "path_length_m": mean([c["path_length_m"] for c in per_crane]),
         "energy_MJ": mean([c["energy_MJ"] for c in per_crane]),
         "min_external_clearance_m": min(
@@ -101,6 +133,8 @@ COLUMNS = [
     ("plan time p95 s", "planning_time_p95_s", "{:.2f}"),
     ("lift time s", "lift_time_s", "{:.1f}"),
     ("ratio to lower bound", "time_ratio", "{:.2f}"),
+    ("median ratio", "time_ratio_median", "{:.2f}"),
+    ("ratio to best known", "best_known_ratio", "{:.2f}"),
     ("hook path m", "path_length_m", "{:.1f}"),
     ("energy MJ", "energy_MJ", "{:.2f}"),
     ("min ext. clearance m", "min_external_clearance_m", "{:.2f}"),
@@ -173,13 +207,15 @@ def run_benchmark(
                 f"{label}: {'+'.join(modules)} {'ok' if result.ok else 'FAILED'} "
                 f"({m['planning_time_s']:.1f} s){'' if result.ok else ': ' + m['reason']}"
             )
-        rows.append(summarise(Row(method, label, runs)))
+        rows.append(Row(method, label, runs))
+    best = best_known(rows)
     return {
         "site": site.name,
         "seed": seed,
         "budget_s_per_lift": budget_s,
         "tasks": [list(t) for t in tasks],
-        "rows": rows,
+        "best_known": best,
+        "rows": [summarise(row, best) for row in rows],
     }
 
 
@@ -192,6 +228,12 @@ def write_benchmark(result: dict, out: Path) -> tuple[Path, Path]:
         + "; ".join("+".join(t) for t in result["tasks"]),
         "",
         *markdown_table(result["rows"]),
+        "",
+        "Best known lift times (the least any method found): "
+        + "; ".join(
+            f"{m} {b['lift_time_s']:.1f} s ({b['method']})"
+            for m, b in result.get("best_known", {}).items()
+        ),
         "",
     ]
     for r in result["rows"]:

@@ -55,6 +55,7 @@ def plan_metrics(site: Site, plan: LiftPlan, timeline: ClearanceTimeline | None)
         release = [e.t for e in track.events if e.kind == "release"]
         lift_time = float((release[-1] if release else track.t[-1]) - track.t[0])
         entry = {
+            "module": track.module,
             "lift_time_s": lift_time,
             "path_length_m": float(np.linalg.norm(steps, axis=1).sum()),
             "energy_MJ": energy,

@@ -12,9 +12,12 @@ gives them (``liftpath.env.observe``), actions (n_cranes, 3) in [-1, 1]. ``load_
 - ``scripted``: the scripted operator of ``liftpath.env.scripted`` (raise, travel, lower). It is
   NOT a learned policy; plans and tables label it ``scripted``.
 
-The rollout runs ``env.step_no_reset`` (jitted) from the lifts' start until every crane has set its
-module down, a rule is breached, or the time limit; the plan is the rollout at the environment's
-control step. A rollout that breaches a rule or runs out of time is a failed lift.
+The rollout runs ``env.step_no_reset`` from the lifts' start until every crane has set its module
+down, a rule is breached, or the time limit; the plan is the rollout at the environment's control
+step. A rollout that breaches a rule or runs out of time is a failed lift. A policy that JAX can
+run (the scripted operator, a ``liftpath train`` folder, or ONNX models beside the very
+``policy.npz`` they were exported from, as ``bundled`` is) rolls out in one jitted loop
+(``jax.lax.scan``); ONNX models alone step by step through onnxruntime.
 """
 
 from __future__ import annotations
@@ -41,24 +44,87 @@ def _step(env: object, state: object, action: jax.Array, params: object) -> tupl
     return env.step_no_reset(state, action, params)
 
 
+RECORDED = ("q", "action", "loaded", "attached", "released")
+"""what a rollout keeps of every step's info"""
+
+
+@functools.partial(jax.jit, static_argnums=(0, 1, 2))
+def _rollout(
+    env: object,
+    act: Callable,
+    max_steps: int,
+    theta: object,
+    params: object,
+    state: object,
+    obs: jax.Array,
+) -> dict:
+    """The whole rollout in one scan: each step's info (frozen once the episode is over), the
+    number of steps taken and how it ended."""
+
+    def step(carry: tuple, _: None) -> tuple:
+        state, obs, over, ended = carry
+        action = jnp.clip(act(theta, params, state, obs), -1.0, 1.0)
+        obs2, state2, _, terminated, truncated, info = env.step_no_reset(state, action, params)
+        keep = functools.partial(jax.tree_util.tree_map, lambda new, old: jnp.where(over, old, new))
+        end = {k: info[k] for k in ("success", "collision")}
+        ended = keep(end, ended)
+        carry = (keep(state2, state), keep(obs2, obs), over | terminated | truncated, ended)
+        return carry, ({k: info[k] for k in RECORDED}, over)
+
+    start = (state, obs, jnp.zeros((), bool), {"success": False, "collision": False})
+    (_, _, _, ended), (record, was_over) = jax.lax.scan(step, start, None, max_steps)
+    return {**record, **ended, "steps": jnp.sum(~was_over)}
+
+
+def _stepwise(
+    env: object, policy: Policy, params: object, state: object, obs: object, max_steps: int
+) -> dict:
+    """The rollout step by step (a policy JAX cannot run), recorded as ``_rollout`` records it."""
+    step = functools.partial(_step, env)
+    steps: dict[str, list] = {k: [] for k in RECORDED}
+    info = {"success": False, "collision": False}
+    for _ in range(max_steps):
+        action = np.clip(np.asarray(policy(np.asarray(obs)), float), -1, 1)
+        obs, state, _, terminated, truncated, info = step(state, jnp.asarray(action), params)
+        for k in RECORDED:
+            steps[k].append(np.asarray(info[k]))
+        if bool(terminated) or bool(truncated):
+            break
+    out = {k: np.stack(v) for k, v in steps.items()}
+    ended = {"success": bool(info["success"]), "collision": bool(info["collision"])}
+    return {**out, **ended, "steps": len(steps["q"])}
+
+
 BUNDLED = Path(__file__).resolve().parent.parent / "policies"
 """where liftpath's own trained policies live"""
+
+
+def _scripted(theta: None, params: object, state: object, obs: jax.Array) -> jax.Array:
+    from liftpath.env.scripted import scripted_action
+
+    return scripted_action(params, state)
+
+
+def _networks(theta: tuple, params: object, state: object, obs: jax.Array) -> jax.Array:
+    from liftpath.learn.networks import deterministic_action
+
+    return deterministic_action(*theta, obs)
 
 
 class ScriptedOperator:
     """The scripted operator as a policy (it reads the environment state, not only obs)."""
 
     label = "scripted"
+    jax_policy = (_scripted, None)
+    """(act(theta, params, state, obs), theta): the policy as JAX runs it in a rollout"""
 
     def __init__(self) -> None:
-        from liftpath.env.scripted import scripted_action
-
-        self._act = jax.jit(scripted_action)
+        self._act = jax.jit(functools.partial(_scripted, None))
         self.params = None
         self.state = None
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        return np.asarray(self._act(self.params, self.state))
+        return np.asarray(self._act(self.params, self.state, obs))
 
 
 class OnnxPolicy:
@@ -80,6 +146,7 @@ class OnnxPolicy:
         from liftpath.learn.policy import CRANE_NAMES
 
         self.meta = read_sidecar(folder, n_cranes)
+        self.jax_policy = _exported_from(folder, self.meta)
         options = ort.SessionOptions()
         options.intra_op_num_threads = options.inter_op_num_threads = 1  # 28 inputs: no threads
         self.sessions = []
@@ -105,6 +172,23 @@ class OnnxPolicy:
         obs = np.asarray(obs, np.float32)
         out = [s.run(None, {name: obs[k : k + 1]})[0] for k, (s, name) in enumerate(self.sessions)]
         return np.clip(np.concatenate(out), -1.0, 1.0)
+
+
+def _exported_from(folder: Path, meta: dict) -> tuple | None:
+    """The networks ONNX models were exported from, where they lie beside them (the sidecar's
+    sha256 of ``policy.npz`` matches): the same policy, run by JAX in one jitted rollout."""
+    import hashlib
+
+    from liftpath.learn.policy import load_policy as load_trained
+
+    source = folder / "policy.npz"
+    want = (meta.get("source") or {}).get("sha256")
+    if not want or not source.is_file():
+        return None
+    if hashlib.sha256(source.read_bytes()).hexdigest() != want:
+        return None
+    nets, stats, _ = load_trained(folder)
+    return _networks, (nets, stats)
 
 
 def _check_signature(path: Path, session: object, obs_size: int) -> None:
@@ -133,6 +217,7 @@ class TrainedPolicy:
         from liftpath.learn.policy import load_policy as load_trained
 
         nets, stats, self.meta = load_trained(folder)
+        self.jax_policy = (_networks, (nets, stats))
         self._act = jax.jit(functools.partial(deterministic_action, nets, stats))
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
@@ -176,38 +261,38 @@ def rollout_plan(
     if tasks is None:
         tasks = case_study_tasks(lifting, "c1")
     env, params = make(site=lifting, tasks=tasks, dt=dt, max_steps=max_steps)
-    step = functools.partial(_step, env)
     obs, state = env.reset(jax.random.PRNGKey(0), params)
-    jax.block_until_ready(step(state, jnp.zeros((len(site.cranes), 3)), params))  # compile
-    t0 = time.perf_counter()
+    jax_policy = getattr(policy, "jax_policy", None)
+    if jax_policy is not None:
+        run = functools.partial(_rollout, env, jax_policy[0], max_steps)
+        jax.block_until_ready(run(jax_policy[1], params, state, obs))  # compile
+        t0 = time.perf_counter()
+        record = jax.device_get(run(jax_policy[1], params, state, obs))
+        wall = time.perf_counter() - t0
+    else:
+        t0 = time.perf_counter()
+        record = _stepwise(env, policy, params, state, obs, max_steps)
+        wall = time.perf_counter() - t0
+    steps = record["steps"]
+    q0 = np.asarray(state.q)[None]
     n = len(site.cranes)
-    qs, actions, loads = [np.asarray(state.q)], [np.zeros((n, 3))], [np.zeros(n, bool)]
+    qs = np.concatenate([q0, record["q"][:steps]])
+    a = np.concatenate([np.zeros((1, n, 3)), record["action"][:steps]])
+    lo = np.concatenate([np.zeros((1, n), bool), record["loaded"][:steps]])
     events: dict[int, list[tuple[str, float]]] = {k: [] for k in range(n)}
-    ok, reason = False, "time limit reached"
-    for i in range(max_steps):
-        if isinstance(policy, ScriptedOperator):
-            policy.params, policy.state = params, state
-        action = np.clip(np.asarray(policy(np.asarray(obs)), float), -1, 1)
-        obs, state, _, terminated, truncated, info = step(state, jnp.asarray(action), params)
-        qs.append(np.asarray(info["q"]))
-        actions.append(np.asarray(info["action"]))
-        loads.append(np.asarray(info["loaded"]))
-        for k in range(n):
-            if bool(info["attached"][k]):
-                events[k].append(("pick", (i + 1) * dt))
-            if bool(info["released"][k]):
-                events[k].append(("release", (i + 1) * dt))
-        if bool(terminated) or bool(truncated):
-            ok = bool(info["success"])
-            reason = (
-                ""
-                if ok
-                else ("a clearance rule was breached" if bool(info["collision"]) else reason)
-            )
-            break
-    wall = time.perf_counter() - t0
+    for kind, key in (("pick", "attached"), ("release", "released")):
+        for i, k in zip(*np.nonzero(record[key][:steps]), strict=True):
+            events[int(k)].append((kind, (int(i) + 1) * dt))
+    for k in events:
+        events[k].sort(key=lambda e: e[1])
+    ok = bool(record["success"])
+    reason = (
+        ""
+        if ok
+        else ("a clearance rule was breached" if record["collision"] else "time limit reached")
+    )
     t = np.arange(len(qs)) * dt
-    q, a, lo = np.stack(qs), np.stack(actions), np.stack(loads)
+    q = qs
     tracks = []
     lifts = {site.crane_index(site.module(m).crane): m for m in modules}
     for k in range(n):
