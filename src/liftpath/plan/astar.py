@@ -64,7 +64,17 @@ def plan_astar(problem: LegProblem) -> np.ndarray | None:
     blocked: set[tuple[int, int]] = set()
     while problem.time_left() > 0:
         nodes = _search(
-            grid, free, penalty, start, goal, goal_q, offsets, step_cost, blocked, problem.deadline
+            grid,
+            free,
+            penalty,
+            start,
+            goal,
+            goal_q,
+            offsets,
+            step_cost,
+            blocked,
+            problem.deadline,
+            cfg.astar_weight,
         )
         if nodes is None:
             return None
@@ -99,12 +109,13 @@ def _search(
     step_cost: list[float],
     blocked: set[tuple[int, int]],
     deadline: float,
+    weight: float = 1.0,
 ) -> list[int] | None:
     n_phi, n_r, n_h = grid.shape
 
     d = np.abs(grid.q - goal_q)
     d[:, 0] = np.minimum(d[:, 0], 2 * np.pi - d[:, 0])
-    hv = np.max(d / grid.v, 1).tolist()
+    hv = (weight * np.max(d / grid.v, 1)).tolist()
     free = free.tolist()
     penalty = penalty.tolist()
     index = grid.index.tolist()

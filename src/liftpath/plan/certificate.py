@@ -53,7 +53,7 @@ def _batched(scene: object, q: jax.Array, loaded: jax.Array) -> tuple[jax.Array,
 _clearances = jax.jit(_batched)
 
 
-BUCKETS = (1, 256, 4096, 32768)
+BUCKETS = (1, 256, 1024, 4096, 8192, 16384, 32768)
 """batch sizes the clearance query is compiled for (larger batches go in pieces)"""
 OBSTACLE_PAD = 32
 """obstacle counts are padded to a multiple of this, so that every leg's scene shares one
@@ -292,6 +292,58 @@ def certify_path(
             pieces.append(q[i] + s * (q[i + 1] - q[i]))
             new_seg += [seg[i]] * n
         q, seg = np.concatenate(pieces), np.asarray(new_seg, int)
+    raise AssertionError("unreachable")
+
+
+FOURTHS = np.array([0.25, 0.5, 0.75])
+"""where a step that is not certified is split for the next refinement"""
+
+
+def certify_segments(
+    checker: Checker, k: int, starts: np.ndarray, ends: np.ndarray, delta: float = DELTA
+) -> np.ndarray:
+    """(m,) which straight motions starts[i] -> ends[i] (m, 3) of crane k are certified, all of
+    them in one batched query per refinement level; the same test as ``certify_path``."""
+    from liftpath.plan.timing import unwrap_path
+
+    loaded = bool(checker.loaded[k])
+    r = reach_radius(checker.scene, k, loaded)
+    pieces = [
+        densify(unwrap_path(np.stack([a, b])), r, delta)[0]
+        for a, b in zip(starts, ends, strict=True)
+    ]
+    owner = np.repeat(np.arange(len(pieces)), [len(p) for p in pieces])
+    q = np.concatenate(pieces)
+    ok = np.ones(len(pieces), bool)
+    clr, sep = checker.rules
+    for level in range(3):
+        ext, inn = checker.query_moving(k, q)
+        d = displacement(r, np.diff(q, axis=0))
+        if loaded:
+            d = d + corridor_risk(checker.scene, k, q)
+        same = owner[:-1] == owner[1:]
+        bad_state = np.zeros(len(q), bool)
+        bad_step = np.zeros(len(q) - 1, bool)
+        for c, thr in [(ext[:, k], clr)] + [(inn[:, p], sep) for p in range(inn.shape[1])]:
+            bad_state |= c < thr
+            bad_step |= 0.5 * (c[:-1] + c[1:] - d) < thr
+        bad_step &= same
+        ok[owner[bad_state]] = False
+        unsure = np.zeros(len(pieces), bool)
+        unsure[owner[:-1][bad_step]] = True
+        unsure &= ok
+        if not unsure.any():
+            return ok
+        if level == 2:
+            return ok & ~unsure
+        # refine the unsure motions' failing steps (split each into 4), drop the settled ones
+        keep = unsure[owner]
+        split = bad_step & keep[:-1]
+        extra = q[:-1][split, None] + np.diff(q, axis=0)[split, None] * FOURTHS[:, None]
+        at = np.r_[np.flatnonzero(keep), (np.flatnonzero(split)[:, None] + FOURTHS).ravel()]
+        order = np.argsort(at, kind="stable")
+        owner = np.r_[owner[keep], np.repeat(owner[:-1][split], 3)][order]
+        q = np.concatenate([q[keep], extra.reshape(-1, 3)])[order]
     raise AssertionError("unreachable")
 
 

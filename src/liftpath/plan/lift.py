@@ -32,6 +32,7 @@ from liftpath.plan.certificate import (
     certify_descent,
     certify_motion,
     certify_path,
+    certify_segments,
 )
 from liftpath.plan.smooth import approach_half, smooth_half
 from liftpath.plan.timing import Chain, unwrap_path, wrap
@@ -53,12 +54,17 @@ class PlanConfig:
     """largest displacement bound between two certificate samples [m]"""
     astar_resolution: tuple[float, float, float] = (3.0, 2.0, 2.5)
     """A* grid: slew [deg], trolley [m], hook depth [m]"""
+    astar_weight: float = 1.0
+    """A* heuristic weight: above 1 (weighted A*) the search expands fewer states and its path
+    may cost up to that factor more"""
     astar_clearance_weight: float = 2.0
     """A* cost per metre of clearance missing below ``astar_clearance_soft_m`` [s/m]"""
     astar_clearance_soft_m: float = 3.0
     """clearance margin [m] under which A* pays its clearance penalty"""
     rrt_planner: str = "rrtstar"
     """rrtstar, rrtconnect or informed (Informed RRT*)"""
+    rrt_improve_s: float = 0.25
+    """how long RRT* and Informed RRT* improve a leg's path after finding one [s]"""
     ga_population: int = 24
     """individuals per generation"""
     ga_generations: int = 40
@@ -114,18 +120,32 @@ class LegProblem:
 LegPlanner = Callable[[LegProblem], np.ndarray | None]
 
 
-def shortcut(problem: LegProblem, path: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """Shorten a certified path by certified shortcuts (random pairs, then greedy), in budget."""
+SHORTCUT_CANDIDATES = 8
+"""later waypoints tried at once from each kept one when a path is shortened"""
+
+
+def shortcut(problem: LegProblem, path: np.ndarray) -> np.ndarray:
+    """Shorten a certified path greedily: from each kept waypoint straight on to the farthest of
+    several later ones whose motion certifies (all of them in one batched query), in budget."""
     path = unwrap_path(path)
-    for _ in range(30):
-        if len(path) <= 2 or problem.time_left() <= 0:
+    kept, i = [0], 0
+    while i < len(path) - 1:
+        # the farthest first, the next one excluded, at most SHORTCUT_CANDIDATES spread between
+        later = np.unique(np.linspace(len(path) - 1, i + 2, SHORTCUT_CANDIDATES).round())[::-1]
+        later = later[later > i + 1].astype(int)
+        if len(later) == 0 or problem.time_left() <= 0:
+            kept += list(range(i + 1, len(path)))
             break
-        i, j = sorted(rng.choice(len(path), 2, replace=False))
-        if j - i < 2:
-            continue
-        if problem.certify(path[[i, j]]).ok:
-            path = np.concatenate([path[: i + 1], path[j:]])
-    return path
+        ok = certify_segments(
+            problem.checker,
+            problem.k,
+            np.repeat(path[i][None], len(later), 0),
+            path[later],
+            problem.config.delta_m,
+        )
+        i = int(later[np.argmax(ok)]) if ok.any() else i + 1
+        kept.append(i)
+    return path[kept]
 
 
 @dataclass(frozen=True)
@@ -182,12 +202,11 @@ def plan_lift(
     config: PlanConfig,
 ) -> LiftResult:
     """Plan crane k's lift of ``module_id`` from q_start. ``checkers``: the empty leg's scene and
-    the loaded leg's scene (see ``liftpath.plan.coordinate``). The certified paths become a smooth,
-time-optimal lift (``smooth_lift``); the planning time includes that."""
+    the loaded leg's scene (see ``liftpath.plan.coordinate``). The certified paths become a
+    smooth, time-optimal lift (``smooth_lift``); the planning time includes that."""
     t0 = time.perf_counter()
     crane = site.cranes[k]
     pts = lift_points(site, crane, module_id)
-    rng = np.random.default_rng(config.seed)
     result = LiftResult(crane.id, module_id, False)
     paths = []
     checks = [
@@ -219,7 +238,7 @@ time-optimal lift (``smooth_lift``); the planning time includes that."""
         if path is None:
             result.reason = "no certified path within the budget"
             break
-        path = shortcut(problem, path, rng)
+        path = shortcut(problem, path)
         cert = problem.certify(path)
         if not cert.ok:  # a planner's path must pass the certificate as a whole
             result.reason = f"path not certified: {cert.reason}"

@@ -6,7 +6,8 @@ certificate unwraps each step the same way), trolley and hook depth are bounded 
 subspace weights make the space's distance a travel time at top speed (slew weighted 1/ω_max).
 A state is valid when the clearance engine finds every rule kept; a motion is valid only when the
 motion certificate (``certify_path``) says so, one batched query per edge. RRT* and Informed RRT*
-are anytime: they improve the path until the leg's budget ends; RRT-Connect stops at its first.
+are anytime: after their first path they improve it for ``rrt_improve_s`` (within the leg's
+budget; the smoothing afterwards does the rest); RRT-Connect stops at its first.
 """
 
 from __future__ import annotations
@@ -59,12 +60,18 @@ def plan_rrt(problem: LegProblem) -> np.ndarray | None:
     algorithm = planner[name](si)
     algorithm.setRange(RANGE_S)
     setup.setPlanner(algorithm)
-    setup.setOptimizationObjective(ob.PathLengthOptimizationObjective(si))
+    objective = ob.PathLengthOptimizationObjective(si)
+    setup.setOptimizationObjective(objective)
     budget = problem.time_left()
     if budget <= 0:
         return None
-    solved = setup.solve(budget)
-    if not solved or not setup.haveExactSolutionPath():
+    objective.setCostThreshold(ob.Cost(float("inf")))  # the first path satisfies: stop there
+    setup.solve(budget)
+    improve = min(problem.config.rrt_improve_s, problem.time_left())
+    if setup.haveExactSolutionPath() and name != "rrtconnect" and improve > 0:
+        objective.setCostThreshold(ob.Cost(0.0))  # then the tree grows on, for shorter paths
+        setup.solve(improve)
+    if not setup.haveExactSolutionPath():
         return None
     path = setup.getSolutionPath()
     q = np.array([to_q(path.getState(i)) for i in range(path.getStateCount())])

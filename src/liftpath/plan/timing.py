@@ -6,11 +6,11 @@ certifies), gives the lower bound every benchmark compares with, and chains time
 
 Every rest-to-rest move is a trapezoidal velocity profile (accelerate at the limit, cruise at
 most at top speed, brake at the limit; a triangle where the move is too short to reach top speed).
-Along a path the crane stops at every waypoint, and within a segment the three axes are synchronised: one
-path parameter s goes from 0 to 1 on a trapezoid whose speed and acceleration limits are the
-tightest of the axes' (v_i / |Δq_i|, a_i / |Δq_i|), so all three start and arrive together, no
-axis exceeds its limits, and q moves on the straight segment between the waypoints: exactly the
-motion the certificate checked.
+Along a path the crane stops at every waypoint, and within a segment the three axes are
+synchronised: one path parameter s goes from 0 to 1 on a trapezoid whose speed and acceleration
+limits are the tightest of the axes' (v_i / |Δq_i|, a_i / |Δq_i|), so all three start and arrive
+together, no axis exceeds its limits, and q moves on the straight segment between the waypoints:
+exactly the motion the certificate checked.
 
 ``lower_bound_time`` is the reference of every benchmark table: a lift's time when each axis runs
 at its limits with no obstacles, the axes in parallel.
