@@ -2,18 +2,27 @@
 
     python benchmarks/planners.py [--lifts 8] [--seed 0] [--budget 5]
 
-The ``rl`` row is the scripted operator until trained policies ship (labelled so: it is NOT RL).
+The ``rl`` row is the bundled policy (the residual network around the scripted operator).
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import statistics
 import time
 
 from liftpath.evaluate.benchmark import markdown_table, run_benchmark, write_benchmark
+from liftpath.plan.rl import load_policy, rollout_plan
 from liftpath.site.casestudy import case_study
 from record import record
+
+
+def rollout_ms(site: object, repeats: int = 5) -> float:
+    """Median wall time [ms] of the bundled policy's dual lift rollout, after compilation."""
+    policy = load_policy("bundled", len(site.cranes))
+    lifts = tuple(site.current_lifts)
+    return 1e3 * statistics.median(rollout_plan(site, lifts, policy)[3] for _ in range(repeats))
 
 
 def main() -> None:
@@ -29,6 +38,7 @@ def main() -> None:
         case_study(), args.methods.split(","), args.lifts, args.seed, args.budget
     )
     wall = time.perf_counter() - t0
+    rollout = rollout_ms(case_study())
     write_benchmark(result, "out/benchmark")
     table = markdown_table(result["rows"])
     print("\n".join(table))
@@ -45,16 +55,23 @@ def main() -> None:
             "",
             *(failures or ["No failures."]),
             "",
-            "Planning time excludes the one-off JIT compilation of the clearance queries. The rl "
-            "row is the scripted operator of `env/scripted.py` rolled out through the "
-            "environment, not a learned policy (none is trained yet). Lift time runs from the "
-            "crane's start to the release; the lower bound is `lower_bound_time` (each axis at "
-            "its limits, no obstacles); the ratio is per crane, and a crane that waits for the "
-            "other counts its wait. joint runs on the two-crane task only. Min ext. clearance "
-            "includes the pick-up and set-down, where "
-            "the corridor exemption lets the module touch the truck deck and come within "
-            "centimetres of its neighbours; in travel the planners keep the 0.6 m rule (their "
-            "plans' metrics give the certified travel minimum per lift).",
+            f"`--method rl` on the two current lifts at once (the bundled policy rolled out in "
+            f"one jitted loop, after compilation): {rollout:.0f} ms, the median of five.",
+            "",
+            "Planning time excludes the one-off JIT compilation (the clearance queries; the rl "
+            "row's rollout, which runs in one jitted loop) and includes the smoothing and "
+            "time-optimal parameterisation of every classical plan (`plan/smooth.py`). The rl "
+            "row is the bundled policy: the residual network whose scripted operator does the "
+            "lifting (2,286 ONNX nodes each); PPO has not yet learned a plain policy that "
+            "replaces it (docs/training.md). Lift time runs from the crane's start to the "
+            "release; the lower bound is `lower_bound_time` (each axis at its limits, no "
+            "obstacles, no corridors); the best known time is the least any method of this run "
+            "found for the same lift; ratios are per crane, and a crane that waits for the other "
+            "counts its wait. joint runs on the two-crane task only and is still timed rest to "
+            "rest. Min ext. clearance includes the pick-up and set-down, where the corridor "
+            "exemption lets the module touch the truck deck and come within centimetres of its "
+            "neighbours; in travel the planners keep the 0.6 m rule (their plans' metrics give "
+            "the certified travel minimum per lift).",
         ],
     )
 

@@ -295,3 +295,29 @@ def test_evaluate_json_reports_every_metric_of_the_bundled_policies(monkeypatch,
         "lift_time_ratio",
     ):
         assert key in result
+
+
+def test_reward_changes_reach_the_training_environments_and_bad_names_are_refused(tmp_path):
+    config = config_from_dict({"reward": "shaped", "reward_changes": {"c_time": 0.03}})
+    curriculum = Curriculum(config, tmp_path, ["c1"])
+    _, params = curriculum._env("c1", 0, 4)
+    assert float(params.reward.c_time) == pytest.approx(0.03)
+    assert float(params.reward.pick) == 5.0  # the rest is the shaped preset's
+    with pytest.raises(LiftpathError, match="not a reward coefficient"):
+        config_from_dict({"reward_changes": {"c_tiem": 0.03}})
+    with pytest.raises(LiftpathError, match="must be a number"):
+        config_from_dict({"reward_changes": {"c_time": "fast"}})
+
+
+def test_training_corridors_narrow_to_the_sites_as_the_budget_is_spent(tmp_path):
+    config = config_from_dict({"corridor_radius_from_m": 1.5, "corridor_narrowed_by": 0.5})
+    curriculum = Curriculum(config, tmp_path, ["c1"])
+    _, pools = curriculum._lanes("c1", 0, 8)
+    site = float(pools.lanes[0].rules[2])
+
+    def radius(progress):
+        return [float(p.rules[2]) for p in curriculum._corridors(pools, progress).lanes]
+
+    assert radius(0.0) == pytest.approx([1.5] * len(pools.lanes))
+    assert radius(0.25) == pytest.approx([0.5 * (1.5 + site)] * len(pools.lanes))
+    assert radius(0.5) == radius(0.9) == pytest.approx([site] * len(pools.lanes))

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import yaml
 
-from liftpath.env.reward import PRESETS
+from liftpath.env.reward import PRESETS, RewardConfig
 from liftpath.errors import LiftpathError
 from liftpath.learn.bc import LOSSES, BCConfig
 from liftpath.learn.gail import GAILConfig
@@ -92,10 +92,19 @@ class CurriculumConfig:
     """environment time limit [control steps of 0.5 s]"""
     reward: str = "paper"
     """the training reward: ``paper`` or ``shaped`` (``liftpath.env.reward.PRESETS``)"""
+    reward_changes: dict = field(default_factory=dict)
+    """coefficients of that reward to change, by name (``RewardConfig``'s fields), for example
+    ``{c_time: 0.03}``"""
     mid_lift_starts: float = 0.0
     """fraction of the training lifts that start part-way along their way, carrying the module
     from the pick-up on (``liftpath.learn.starts``), drawn afresh for every chunk; held-out lifts
     always start at the start"""
+    corridor_radius_from_m: float = 0.0
+    """[m] the training lifts' approach-corridor radius at a stage's start, narrowing linearly to
+    the site's by ``corridor_narrowed_by`` of the stage's budget (0: the site's throughout);
+    held-out lifts always use the site's"""
+    corridor_narrowed_by: float = 0.5
+    """fraction of a stage's step budget after which the training corridor is the site's"""
     updates_per_chunk: int = 10
     """PPO updates per jitted call; checks, logs and checkpoints happen between calls"""
     eval_every_steps: int = 1_000_000
@@ -210,8 +219,18 @@ def _validate(c: CurriculumConfig, where: str) -> None:
     if c.reward not in PRESETS:
         names = ", ".join(PRESETS)
         raise LiftpathError(f"{where}: reward must be one of {names}, not {c.reward!r}")
+    unknown = sorted(set(c.reward_changes) - {f.name for f in dataclasses.fields(RewardConfig)})
+    if unknown:
+        raise LiftpathError(f"{where}: reward_changes: {unknown[0]!r} is not a reward coefficient")
+    bad = [k for k, v in c.reward_changes.items() if not isinstance(v, int | float) or v != v]
+    if bad:
+        raise LiftpathError(f"{where}: reward_changes: {bad[0]} must be a number")
     if not 0 <= c.mid_lift_starts <= 1:
         raise LiftpathError(f"{where}: mid_lift_starts must be in [0, 1], not {c.mid_lift_starts}")
+    if not 0 <= c.corridor_narrowed_by <= 1:
+        raise LiftpathError(f"{where}: corridor_narrowed_by must be in [0, 1]")
+    if not 0 <= c.corridor_radius_from_m <= 20:
+        raise LiftpathError(f"{where}: corridor_radius_from_m must be in [0, 20] m")
     if not isinstance(c.demo_episodes, int) or c.demo_episodes < 1:
         raise LiftpathError(f"{where}: demo_episodes must be a positive whole number")
     if not c.demo_noise >= 0:

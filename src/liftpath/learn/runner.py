@@ -40,7 +40,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from liftpath.env.core import DualCraneEnv, make
-from liftpath.env.reward import PRESETS
+from liftpath.env.reward import PRESETS, RewardConfig
 from liftpath.errors import LiftpathError
 from liftpath.files import atomic_write
 from liftpath.learn import checkpoint
@@ -95,15 +95,19 @@ class Curriculum:
 
     def _env(self, stage: str, seed: int, n: int) -> tuple:
         c = self.config
-        return _make_env(c.site, stage, n, seed, c.max_steps, c.reward)
+        return _make_env(c.site, stage, n, seed, c.max_steps, c.reward, _changes(c))
 
     def _lanes(self, stage: str, seed: int, n: int) -> tuple:
         c = self.config
-        return _make_lanes(c.site, stage, n, seed, c.max_steps, c.reward)
+        return _make_lanes(c.site, stage, n, seed, c.max_steps, c.reward, _changes(c))
 
-    def _starts(self, lanes: Lanes, params: LaneParams, seed: int, chunk: int) -> LaneParams:
+    def _starts(
+        self, lanes: Lanes, params: LaneParams, seed: int, chunk: int, progress: float = 0.0
+    ) -> LaneParams:
         """The training lanes of one chunk: ``mid_lift_starts`` of their lifts start part-way
-        (``liftpath.learn.starts``), drawn afresh for every chunk."""
+        (``liftpath.learn.starts``), drawn afresh for every chunk, in corridors that narrow as
+        the stage's budget is spent (``progress`` in [0, 1])."""
+        params = self._corridors(params, progress)
         fraction = self.config.mid_lift_starts
         if fraction <= 0:
             return params
@@ -115,6 +119,20 @@ class Curriculum:
             for lane, p, k in zip(lanes.lanes, params.lanes, keys, strict=True)
         )
         return params.replace(lanes=moved)
+
+    def _corridors(self, params: LaneParams, progress: float) -> LaneParams:
+        """The training lanes with the corridor radius of this point in the stage."""
+        c = self.config
+        if c.corridor_radius_from_m <= 0:
+            return params
+        left = max(0.0, 1.0 - progress / max(c.corridor_narrowed_by, 1e-9))
+
+        def widened(p: object) -> object:
+            site = p.rules[2]
+            radius = site + left * max(c.corridor_radius_from_m - site, 0.0)
+            return p.replace(rules=p.rules.at[2].set(radius))
+
+        return params.replace(lanes=tuple(widened(p) for p in params.lanes))
 
     @classmethod
     def resume(cls, folder: str | Path, report: Reporter | None = None) -> Curriculum:
@@ -216,7 +234,7 @@ class Curriculum:
         passed = False
         while run.chunk < max_chunks and not passed:
             with clock.measure("train_s"):
-                params = self._starts(lanes, pools, task_seed, run.chunk)
+                params = self._starts(lanes, pools, task_seed, run.chunk, run.chunk / max_chunks)
                 run.ts, metrics = jitted.chunk(run.ts, params)
                 metrics = jax.device_get(metrics)
             run.chunk += 1
@@ -491,22 +509,36 @@ class Curriculum:
         return {"meta": meta, "ts": ts, "extra": extra, "best": best, "carry": carry}
 
 
+def _changes(c: CurriculumConfig) -> tuple:
+    """The config's reward changes as a hashable key."""
+    return tuple(sorted(c.reward_changes.items()))
+
+
+def _reward(reward: str, changes: tuple) -> RewardConfig:
+    return PRESETS[reward].replace(**dict(changes))
+
+
 @functools.lru_cache(maxsize=16)
 def _make_env(
-    site: str | None, stage: str, n: int, seed: int, max_steps: int, reward: str
+    site: str | None, stage: str, n: int, seed: int, max_steps: int, reward: str, changes: tuple
 ) -> tuple:
     """Environments are immutable: runs in one process share them."""
     return make(
-        site=site, stage=stage, n_tasks=n, seed=seed, max_steps=max_steps, reward=PRESETS[reward]
+        site=site,
+        stage=stage,
+        n_tasks=n,
+        seed=seed,
+        max_steps=max_steps,
+        reward=_reward(reward, changes),
     )
 
 
 @functools.lru_cache(maxsize=16)
 def _make_lanes(
-    site: str | None, stage: str, n: int, seed: int, max_steps: int, reward: str
+    site: str | None, stage: str, n: int, seed: int, max_steps: int, reward: str, changes: tuple
 ) -> tuple:
     """A stage's training lanes (``liftpath.learn.lanes``), shared by runs in one process."""
-    return stage_lanes(site, stage, n, seed, max_steps=max_steps, reward=PRESETS[reward])
+    return stage_lanes(site, stage, n, seed, max_steps=max_steps, reward=_reward(reward, changes))
 
 
 @functools.lru_cache(maxsize=16)

@@ -18,7 +18,10 @@ Every generation is evaluated with one batched clearance query. Selection is by 
 three, crossover a blend (BLX-0.5) with probability ``ga_crossover``, mutation Gaussian with
 ``ga_mutation_sigma`` of each axis's range, and the best two survive unchanged. The initial
 population holds the straight line, the classic three-phase lift (hoist up, travel, lower) and
-random perturbations of both. It stops after ``ga_generations`` or when the budget ends.
+random perturbations of both. It stops after ``ga_generations``, after ``ga_patience``
+generations without a 1 % better best once a safe path is found, or when the budget ends.
+Individuals are checked with samples ``ga_delta_m`` apart (a stricter certificate than the
+planners' ``delta_m``, and faster).
 """
 
 from __future__ import annotations
@@ -49,7 +52,7 @@ def evaluate(problem: LegProblem, genes: np.ndarray) -> tuple[np.ndarray, np.nda
     loaded = bool(checker.loaded[k])
     r = reach_radius(checker.scene, k, loaded)
     paths = _paths(problem, genes)
-    samples = [densify(p, r, cfg.delta_m)[0] for p in paths]
+    samples = [densify(p, r, cfg.ga_delta_m)[0] for p in paths]
     sizes = [len(s) for s in samples]
     margin = problem.margins(np.concatenate(samples))
     crane = problem.crane
@@ -130,8 +133,9 @@ def plan_ga(problem: LegProblem) -> np.ndarray | None:
     )
     pop = _clip(problem, pop)
     fitness, safe = evaluate(problem, pop)
+    best, stalled = float(fitness.min()), 0
     for _ in range(cfg.ga_generations):
-        if problem.time_left() <= 0:
+        if problem.time_left() <= 0 or stalled >= cfg.ga_patience:
             break
         order = np.argsort(fitness)
         children = [pop[order[0]], pop[order[1]]]  # elitism
@@ -147,6 +151,9 @@ def plan_ga(problem: LegProblem) -> np.ndarray | None:
             children.append(child)
         pop = _clip(problem, np.stack(children))
         fitness, safe = evaluate(problem, pop)
+        stale = safe.any() and fitness.min() > best - 0.01 * abs(best)
+        stalled = stalled + 1 if stale else 0  # patience starts with the first safe path
+        best = min(best, float(fitness.min()))
     if not safe.any():
         return None
     best = int(np.argmin(np.where(safe, fitness, np.inf)))

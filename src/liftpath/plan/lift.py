@@ -75,6 +75,12 @@ class PlanConfig:
     """mutation step as a fraction of each axis's range"""
     ga_crossover: float = 0.8
     """probability of blend crossover"""
+    ga_patience: int = 3
+    """generations without a 1 % better best after which the GA stops"""
+    ga_delta_m: float = 1.0
+    """largest displacement bound between the samples with which the GA checks its individuals
+    [m]: coarser than ``delta_m``, so stricter (a motion passes only with more room to spare)
+    and faster; the path it returns is certified at ``delta_m`` like every planner's"""
     ga_weights: tuple[float, float, float, float] = (1.0, 0.2, 50.0, 2.0)
     """fitness weights: time [1/s], energy [1/MJ], clearance penalty [1/m], smoothness [1/rad]"""
 
@@ -131,8 +137,9 @@ def shortcut(problem: LegProblem, path: np.ndarray) -> np.ndarray:
     kept, i = [0], 0
     while i < len(path) - 1:
         # the farthest first, the next one excluded, at most SHORTCUT_CANDIDATES spread between
-        later = np.unique(np.linspace(len(path) - 1, i + 2, SHORTCUT_CANDIDATES).round())[::-1]
-        later = later[later > i + 1].astype(int)
+        last = len(path) - 1
+        later = np.unique(np.linspace(last, min(i + 2, last), SHORTCUT_CANDIDATES).round())
+        later = later[::-1][later[::-1] > i + 1].astype(int)
         if len(later) == 0 or problem.time_left() <= 0:
             kept += list(range(i + 1, len(path)))
             break

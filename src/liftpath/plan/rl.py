@@ -17,7 +17,7 @@ down, a rule is breached, or the time limit; the plan is the rollout at the envi
 step. A rollout that breaches a rule or runs out of time is a failed lift. A policy that JAX can
 run (the scripted operator, a ``liftpath train`` folder, or ONNX models beside the very
 ``policy.npz`` they were exported from, as ``bundled`` is) rolls out in one jitted loop
-(``jax.lax.scan``); ONNX models alone step by step through onnxruntime.
+(``jax.lax.while_loop``); ONNX models alone step by step through onnxruntime.
 """
 
 from __future__ import annotations
@@ -58,22 +58,29 @@ def _rollout(
     state: object,
     obs: jax.Array,
 ) -> dict:
-    """The whole rollout in one scan: each step's info (frozen once the episode is over), the
-    number of steps taken and how it ended."""
+    """The whole rollout in one jitted loop (``lax.while_loop``, ending with the episode): each
+    step's info in buffers of ``max_steps`` rows, the number of steps taken and how it ended."""
+    n = state.q.shape[0]
+    shapes = {"q": (n, 3), "action": (n, 3), "loaded": (n,), "attached": (n,), "released": (n,)}
+    kinds = {"loaded": bool, "attached": bool, "released": bool}
+    buffers = {k: jnp.zeros((max_steps, *s), kinds.get(k, jnp.float32)) for k, s in shapes.items()}
 
-    def step(carry: tuple, _: None) -> tuple:
-        state, obs, over, ended = carry
+    def running(carry: tuple) -> jax.Array:
+        i, _, _, over, _, _ = carry
+        return (i < max_steps) & ~over
+
+    def step(carry: tuple) -> tuple:
+        i, state, obs, _, _, buffers = carry
         action = jnp.clip(act(theta, params, state, obs), -1.0, 1.0)
-        obs2, state2, _, terminated, truncated, info = env.step_no_reset(state, action, params)
-        keep = functools.partial(jax.tree_util.tree_map, lambda new, old: jnp.where(over, old, new))
-        end = {k: info[k] for k in ("success", "collision")}
-        ended = keep(end, ended)
-        carry = (keep(state2, state), keep(obs2, obs), over | terminated | truncated, ended)
-        return carry, ({k: info[k] for k in RECORDED}, over)
+        obs, state, _, terminated, truncated, info = env.step_no_reset(state, action, params)
+        buffers = {k: b.at[i].set(info[k].astype(b.dtype)) for k, b in buffers.items()}
+        ended = {"success": info["success"], "collision": info["collision"]}
+        return i + 1, state, obs, terminated | truncated, ended, buffers
 
-    start = (state, obs, jnp.zeros((), bool), {"success": False, "collision": False})
-    (_, _, _, ended), (record, was_over) = jax.lax.scan(step, start, None, max_steps)
-    return {**record, **ended, "steps": jnp.sum(~was_over)}
+    ended = {"success": jnp.zeros((), bool), "collision": jnp.zeros((), bool)}
+    start = (jnp.zeros((), jnp.int32), state, obs, jnp.zeros((), bool), ended, buffers)
+    steps, _, _, _, ended, buffers = jax.lax.while_loop(running, step, start)
+    return {**buffers, **ended, "steps": steps}
 
 
 def _stepwise(
