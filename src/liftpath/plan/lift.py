@@ -52,7 +52,7 @@ class PlanConfig:
     """seed of the sampling planners and the GA"""
     delta_m: float = 0.25
     """largest displacement bound between two certificate samples [m]"""
-    astar_resolution: tuple[float, float, float] = (3.0, 2.0, 2.5)
+    astar_resolution: tuple[float, float, float] = (5.0, 3.0, 3.5)
     """A* grid: slew [deg], trolley [m], hook depth [m]"""
     astar_weight: float = 1.0
     """A* heuristic weight: above 1 (weighted A*) the search expands fewer states and its path
@@ -63,9 +63,9 @@ class PlanConfig:
     """clearance margin [m] under which A* pays its clearance penalty"""
     rrt_planner: str = "rrtstar"
     """rrtstar, rrtconnect or informed (Informed RRT*)"""
-    rrt_improve_s: float = 0.25
+    rrt_improve_s: float = 0.1
     """how long RRT* and Informed RRT* improve a leg's path after finding one [s]"""
-    ga_population: int = 24
+    ga_population: int = 16
     """individuals per generation"""
     ga_generations: int = 40
     """generations at most (the budget may end it sooner)"""
