@@ -3,7 +3,13 @@
 import numpy as np
 import pytest
 
-from liftpath.plan.certificate import Checker, certify_motion, certify_path, leg_scene
+from liftpath.plan.certificate import (
+    Certificate,
+    Checker,
+    certify_motion,
+    certify_path,
+    leg_scene,
+)
 from liftpath.plan.smooth import MIN_BLEND_S, blended, time_optimal
 from liftpath.plan.timing import time_path, unwrap_path, wrap
 
@@ -71,3 +77,26 @@ def test_the_certificate_refuses_a_timed_motion_that_cuts_a_corner_into_an_obsta
     assert not refused.ok and 0 < refused.bad_time < cut.duration
     # the corners all but stopped at: the certified polyline, certified as timed too
     assert certify_motion(checker, 0, time_optimal(blended(OVER, v_max, np.zeros(4)), a_max)).ok
+
+
+def test_a_lift_whose_blends_all_fail_keeps_its_certified_polyline_rest_to_rest(site, monkeypatch):
+    import liftpath.plan.lift as lift
+    from liftpath.plan.astar import plan_astar
+    from liftpath.plan.coordinate import plan_lifts
+    from liftpath.plan.smooth import Smooth
+    from liftpath.plan.timing import Trajectory
+
+    config = lift.PlanConfig(budget_s=5)
+    smooth = plan_lifts(site, ("M07-S04",), "astar", plan_astar, config).lifts[0]
+    assert all(isinstance(p, Smooth) for p in smooth.trajectory.parts)
+    refusals = []
+
+    def refuse(checker, k, motion, exempt=(), delta=0.25):
+        refusals.append(motion.duration)
+        return Certificate(False, 0.0, 0.0, 1, "refused", -1, 0.5 * motion.duration)
+
+    monkeypatch.setattr(lift, "certify_motion", refuse)
+    stopped = plan_lifts(site, ("M07-S04",), "astar", plan_astar, config).lifts[0]
+    assert stopped.ok and len(refusals) >= 2  # every blend tried, then given up
+    assert all(isinstance(p, Trajectory) for p in stopped.trajectory.parts)
+    assert stopped.t_release > smooth.t_release  # stops at every corner cost time

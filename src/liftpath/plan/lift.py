@@ -35,7 +35,7 @@ from liftpath.plan.certificate import (
     certify_segments,
 )
 from liftpath.plan.smooth import approach_half, smooth_half
-from liftpath.plan.timing import Chain, unwrap_path, wrap
+from liftpath.plan.timing import Chain, concat, time_path, unwrap_path, wrap
 from liftpath.site.model import Crane, Site
 
 PRE_APPROACH_M = 0.3
@@ -295,12 +295,16 @@ def smooth_lift(
         def certify_timed(motion: object, exempt: tuple, checker: Checker = checker) -> object:
             return certify_motion(checker, k, motion, exempt, delta)
 
-        halves.append(
-            smooth_half(approach_half(certify, crane, path, pick, place), crane, certify_timed)
-        )
+        half = approach_half(certify, crane, path, pick, place)
+        motion, cert, _ = smooth_half(half, crane, certify_timed)
+        if motion is None:  # no blend certified: the certified polyline, rest to rest
+            up = [np.stack([pick[1], pick[0]])] if pick is not None else []
+            legs = [*up, path, np.stack(place)]
+            motion, cert = concat([time_path(crane, leg) for leg in legs]), None
+        halves.append((motion, cert))
     v, a = np.asarray(crane.max_speed, float), np.asarray(crane.max_accel, float)
-    chain = Chain(tuple(m for m, _, _ in halves), v, a)
-    return chain, halves[0][0].duration, [c for _, c, _ in halves if c is not None]
+    chain = Chain(tuple(m for m, _ in halves), v, a)
+    return chain, halves[0][0].duration, [c for _, c in halves if c is not None]
 
 
 def hook_length(crane: Crane, motion: object, dt: float = 0.1) -> float:

@@ -131,11 +131,6 @@ class Smooth:
     def duration(self) -> float:
         return float(self.t[-1])
 
-    @property
-    def times(self) -> np.ndarray:
-        """the motion's start and end"""
-        return np.array([0.0, self.duration])
-
     def time_at(self, s: np.ndarray) -> np.ndarray:
         """The times [s] at which the motion passes path positions s (grid points among them)."""
         i = np.clip(np.searchsorted(self.s, s, side="right") - 1, 0, len(self.s) - 2)
@@ -263,9 +258,8 @@ class Half:
     caps: np.ndarray
     """(k,) the largest blend at each waypoint [scaled s]; 0 at the ends"""
     vertical_start: bool
-    """the first piece is a vertical approach (the hoist off the pick point)"""
-    vertical_end: bool
-    """the last piece is one (down to the pick or set-down point)"""
+    """the first piece is a vertical approach (the hoist off the pick point); the last always is
+    one (down to the pick or set-down point)"""
 
 
 def _rise(crane: object, pre: np.ndarray, rise: float) -> np.ndarray:
@@ -312,7 +306,7 @@ def approach_half(
         caps[1] = up / v_hoist
     caps[0] = caps[-1] = 0.0
     wp = unwrap_path(np.stack(points))
-    return Half(wp, np.asarray(caps, float), pick is not None, True)
+    return Half(wp, np.asarray(caps, float), pick is not None)
 
 
 def smooth_half(
@@ -329,13 +323,11 @@ def smooth_half(
     for _ in range(SHRINK_TRIES + 1):
         motion = time_optimal(blended(half.waypoints, scale, blends), a_max)
         knots = motion.time_at(motion.path.knots)
-        exempt = []
+        exempt = [(float(knots[-2]), motion.duration)]
         if half.vertical_start:
-            exempt.append((0.0, float(knots[1])))
-        if half.vertical_end:
-            exempt.append((float(knots[-2]), motion.duration))
+            exempt.insert(0, (0.0, float(knots[1])))
         cert = certify_timed(motion, tuple(exempt))
-        if cert.ok or len(inner) == 0:
+        if cert.ok:
             return motion, cert, tuple(exempt)
         q_bad = motion.sample([cert.bad_time])[0][0]
         gap = half.waypoints[inner] - q_bad
