@@ -67,8 +67,8 @@ def main() -> None:
             "release; the lower bound is `lower_bound_time` (each axis at its limits, no "
             "obstacles, no corridors); the best known time is the least any method of this run "
             "found for the same lift; ratios are per crane, and a crane that waits for the other "
-            "counts its wait. joint runs on the two-crane task only and is still timed rest to "
-            "rest. Min ext. clearance includes the pick-up and set-down, where the corridor "
+            "counts its wait. joint runs on the two-crane task only. Min ext. clearance "
+            "includes the pick-up and set-down, where the corridor "
             "exemption lets the module touch the truck deck and come within centimetres of its "
             "neighbours; in travel the planners keep the 0.6 m rule (their plans' metrics give "
             "the certified travel minimum per lift).",

@@ -100,3 +100,21 @@ def test_a_lift_whose_blends_all_fail_keeps_its_certified_polyline_rest_to_rest(
     assert stopped.ok and len(refusals) >= 2  # every blend tried, then given up
     assert all(isinstance(p, Trajectory) for p in stopped.trajectory.parts)
     assert stopped.t_release > smooth.t_release  # stops at every corner cost time
+
+
+def test_the_joint_certificate_refuses_one_crane_cutting_a_corner_while_the_other_moves(site):
+    from liftpath.plan.certificate import certify_joint_motion
+
+    start = np.array([c.start for c in site.cranes], float)
+    checker = Checker(leg_scene(site, site.current_lifts, ()), start, np.array([True, False]))
+    other = start[1] + np.linspace(0, 1, 4)[:, None] * np.array([0.3, 5.0, 2.0])  # clear of TC1
+    joint = np.concatenate([OVER, other], 1)  # (4, 6): TC1 over the storey, TC2 slewing out
+    scale = np.concatenate([site.cranes[0].max_speed, site.cranes[1].max_speed])
+    accel = np.concatenate([site.cranes[0].max_accel, site.cranes[1].max_accel])
+    cut = time_optimal(blended(joint, scale, np.full(4, 1e3)), accel)
+    refused = certify_joint_motion(checker, (0, 1), cut)
+    assert not refused.ok and 0 < refused.bad_time < cut.duration
+    sharp = time_optimal(blended(joint, scale, np.zeros(4)), accel)
+    assert certify_joint_motion(checker, (0, 1), sharp).ok
+    q, _ = sharp.sample(np.linspace(0, sharp.duration, 50))
+    np.testing.assert_allclose(q[[0, -1], 3:], other[[0, -1]], atol=1e-6)  # TC2 went along

@@ -351,13 +351,13 @@ def certify_segments(
 
 
 def travel_bound(
-    r: float, dt: np.ndarray, v0: np.ndarray, v1: np.ndarray, motion: object
+    r: float, dt: np.ndarray, v0: np.ndarray, v1: np.ndarray, v_max: np.ndarray, a_max: np.ndarray
 ) -> np.ndarray:
     """(S-1,) bound on the displacement of any point of a crane in steps of dt (S-1,) that start
     and end at speeds v0, v1 (S-1, 3): per axis, a speed that changes at most at the axis's
     acceleration limit covers at most dt (|v0| + |v1|) / 2 + a dt² / 4, and never more than its
     top speed times dt; the slew weighted by R."""
-    a, top = np.asarray(motion.a_max, float), np.asarray(motion.v_max, float)
+    a, top = np.asarray(a_max, float), np.asarray(v_max, float)
     dt = dt[:, None]
     axis = np.minimum(dt * 0.5 * (np.abs(v0) + np.abs(v1)) + a * dt * dt / 4, top * dt)
     return r * axis[:, 0] + axis[:, 1] + axis[:, 2]
@@ -402,7 +402,7 @@ def certify_motion(
             ends_in |= within[:-1] & within[1:]
         ext, inn = checker.query_moving(k, q)
         total += len(q)
-        d = travel_bound(r, np.diff(t), v[:-1], v[1:], motion)
+        d = travel_bound(r, np.diff(t), v[:-1], v[1:], motion.v_max, motion.a_max)
         if loaded:
             d = d + corridor_risk(checker.scene, k, q)
         bad_state = np.zeros(len(t), bool)
@@ -425,6 +425,56 @@ def certify_motion(
             return Certificate(False, min_ext, min_int, total, "motion not certified", -1, at)
         steps = np.flatnonzero(bad_step)
         extra = t[steps, None] + np.diff(t)[steps, None] * np.array([0.25, 0.5, 0.75])
+        t = np.unique(np.r_[t, extra.ravel()])
+    raise AssertionError("unreachable")
+
+
+def certify_joint_motion(
+    checker: Checker, idx: tuple[int, ...], motion: object, delta: float = DELTA, refine: int = 2
+) -> Certificate:
+    """Certify the timed motion of several cranes at once (``motion`` over their 3c axes,
+    cranes ``idx`` of the site, the others at the checker's first rest pose): each crane's
+    clearance with its own displacement bound, the separation with the sum of both."""
+    radius = [reach_radius(checker.scene, k, bool(checker.loaded[k])) for k in idx]
+    top = sum(
+        r * motion.v_max[3 * c] + motion.v_max[3 * c + 1] + motion.v_max[3 * c + 2]
+        for c, r in enumerate(radius)
+    )
+    n = max(2, math.ceil(motion.duration * top / delta) + 1)
+    t = np.linspace(0.0, motion.duration, n)
+    clr, sep = checker.rules
+    total = 0
+    for level in range(refine + 1):
+        q, v = motion.sample(t)
+        full = np.repeat(checker.rests[:1], len(t), 0)
+        full[:, list(idx)] = q.reshape(len(t), len(idx), 3)
+        ext, inn = checker.query(full)
+        total += len(t)
+        bad_state = np.zeros(len(t), bool)
+        bad_step = np.zeros(len(t) - 1, bool)
+        steps = []
+        for c, k in enumerate(idx):
+            axes = slice(3 * c, 3 * c + 3)
+            limits = motion.v_max[axes], motion.a_max[axes]
+            d = travel_bound(radius[c], np.diff(t), v[:-1, axes], v[1:, axes], *limits)
+            if checker.loaded[k]:
+                d = d + corridor_risk(checker.scene, k, q[:, axes])
+            steps.append(d)
+            bad_state |= ext[:, k] < clr
+            bad_step |= 0.5 * (ext[:-1, k] + ext[1:, k] - d) < clr
+        if inn.shape[1]:
+            c_int = inn.min(1)
+            bad_state |= c_int < sep
+            bad_step |= 0.5 * (c_int[:-1] + c_int[1:] - sum(steps)) < sep
+        min_ext = float(ext[:, list(idx)].min())
+        min_int = float(inn.min()) if inn.size else FAR
+        if bad_state.any() or (bad_step.any() and level == refine):
+            at = float(t[np.argmax(bad_state)] if bad_state.any() else t[np.argmax(bad_step)])
+            return Certificate(False, min_ext, min_int, total, "joint motion not certified", -1, at)
+        if not bad_step.any():
+            return Certificate(True, min_ext, min_int, total)
+        failing = np.flatnonzero(bad_step)
+        extra = t[failing, None] + np.diff(t)[failing, None] * FOURTHS
         t = np.unique(np.r_[t, extra.ravel()])
     raise AssertionError("unreachable")
 

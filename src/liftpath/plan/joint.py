@@ -1,13 +1,14 @@
 """The joint planner: both cranes planned together in their 6-D configuration space.
 
 RRT-Connect (OMPL) in (SO(2) x R²)² plans both cranes' empty travel to their pre-pick
-configurations at once, then both loaded travels to pre-place; the cranes pick up one after the
-other (the second waits over its pick point) and set down one after the other. A joint state is
-valid when both cranes keep the clearance rule and the 2 m rule holds between them; a joint motion
-is certified sample by sample with each crane's own displacement bound for its clearance and the
-sum of both for the separation. Each joint segment is timed with one path parameter for all six
-axes (the tightest axis of either crane sets it), so both cranes move on the straight 6-D segment
-that was certified, start together and arrive together.
+configurations at once, then both loaded travels to pre-place; the cranes pick up at once and set
+down at once where the 2 m rule allows it, else one after the other (the second waits over its
+pick point). A joint state is valid when both cranes keep the clearance rule and the 2 m rule
+holds between them; a joint motion is certified sample by sample with each crane's own displacement bound for its clearance and the
+sum of both for the separation. Each joint leg is blended and timed by TOPP-RA as one six-axis
+path (``plan.smooth``) and certified as timed (``certify_joint_motion``); where no blend
+certifies, each straight 6-D segment is timed with one path parameter for all six axes, so that
+both cranes move on the segment that was certified, start together and arrive together.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import numpy as np
 from liftpath.plan.certificate import (
     Checker,
     certify_descent,
+    certify_joint_motion,
     certify_timed,
     corridor_risk,
     displacement,
@@ -30,9 +32,10 @@ from liftpath.plan.certificate import (
 from liftpath.plan.coordinate import Outcome, _timed_samples, to_lift_plan, verify, warm_up
 from liftpath.plan.lift import LiftResult, PlanConfig, hook_length, lift_points
 from liftpath.plan.rrt import trolley_hook_space
+from liftpath.plan.smooth import CraneView, blended, half_segment, time_optimal
 from liftpath.plan.timing import (
+    Chain,
     Trajectory,
-    concat,
     lower_bound_time,
     sync_limits,
     time_path,
@@ -172,8 +175,76 @@ def _time_joint(cranes: list, path: np.ndarray) -> list[Trajectory]:
     ]
 
 
+def _smooth_joint(problem: JointProblem, cranes: list, path: np.ndarray) -> list:
+    """Both cranes along a joint path (m, 2, 3) as one six-axis motion, blended and timed by
+    TOPP-RA (``plan.smooth``) and certified as timed (``certify_joint_motion``): every blend
+    halved up to three times where it fails, then the straight 6-D segments rest to rest."""
+    wp = path.copy()
+    for i in range(1, len(wp)):
+        wp[i, :, 0] = wp[i - 1, :, 0] + wrap(wp[i, :, 0] - wp[i - 1, :, 0])
+    flat = wp.reshape(len(wp), 6)
+    scale = np.concatenate([np.asarray(c.max_speed, float) for c in cranes])
+    accel = np.concatenate([np.asarray(c.max_accel, float) for c in cranes])
+    blends = np.zeros(len(flat))
+    for i in range(1, len(flat) - 1):
+        blends[i] = half_segment(flat, scale, i)
+    for _ in range(4):
+        motion = time_optimal(blended(flat, scale, blends), accel)
+        if certify_joint_motion(problem.checker, problem.idx, motion, problem.delta).ok:
+            return [CraneView(motion, 0), CraneView(motion, 1)]
+        blends *= 0.5
+    return _time_joint(cranes, path)
+
+
+def _assemble(legs: list, pts: list, cranes: list, together: bool) -> tuple[list, list, list]:
+    """Each crane's motions, pick-up times and release times: joint travel, the pick-ups, joint
+    travel, the set-downs. The approaches run at once (``together``: the quicker crane holds
+    over its pick point until the other has hoisted back up), or one crane after the other (the
+    first crane's, the second holding meanwhile)."""
+    picks = [_approach(cranes[c], pts[c].pre_pick, pts[c].q_pick, back=True) for c in range(2)]
+    downs = [_approach(cranes[c], pts[c].pre_place, pts[c].q_place) for c in range(2)]
+    parts = [[legs[0][0]], [legs[0][1]]]
+    t = legs[0][0].duration
+    t_pick, t_release = [0.0, 0.0], [0.0, 0.0]
+    if together:
+        span = max(p.duration for p in picks)
+        for c in range(2):
+            parts[c] += [picks[c], _hold(pts[c].pre_pick, cranes[c], span - picks[c].duration)]
+            t_pick[c] = t + picks[c].duration / 2
+        t += span
+    else:
+        for c in range(2):
+            parts[c].append(picks[c])
+            parts[1 - c].append(_hold(pts[1 - c].pre_pick, cranes[1 - c], picks[c].duration))
+            t_pick[c] = t + picks[c].duration / 2
+            t += picks[c].duration
+    for c in range(2):
+        parts[c].append(legs[1][c])
+    t += legs[1][0].duration
+    for c in range(2):
+        parts[c].append(downs[c])
+        if together:
+            t_release[c] = t + downs[c].duration
+        else:
+            parts[1 - c].append(_hold(_end(parts[1 - c][-1]), cranes[1 - c], downs[c].duration))
+            t += downs[c].duration
+            t_release[c] = t
+    return parts, t_pick, t_release
+
+
+def _approach(crane: object, pre: np.ndarray, q: np.ndarray, back: bool = False) -> Trajectory:
+    """Down from the pre-point to q (and back up: a pick-up), rest to rest."""
+    return time_path(crane, np.stack([pre, q, pre] if back else [pre, q]))
+
+
+def _end(motion: object) -> np.ndarray:
+    """Where a motion ends (3,)."""
+    return motion.sample(np.array([motion.duration]))[0][0]
+
+
 def _hold(q: np.ndarray, crane: object, duration: float) -> Trajectory:
     v, a = np.asarray(crane.max_speed, float), np.asarray(crane.max_accel, float)
+    duration = max(duration, 0.0)
     return Trajectory(np.stack([q, q]), np.array([0.0, duration]), v, a, np.ones((1, 2)))
 
 
@@ -267,36 +338,23 @@ def plan_joint(site: Site, modules: tuple[str, ...], config: PlanConfig) -> Outc
         path = _rrt_connect(problem, a, b)
         if path is None:
             return fail("no certified joint path within the budget")
-        legs.append(_time_joint(cranes, path))
-    # assemble: joint travel, A picks (B waits), B picks (A waits), joint travel, A sets down,
-    # B sets down
-    parts: list[list[Trajectory]] = [[legs[0][0]], [legs[0][1]]]
-    for c in range(2):
-        down = time_path(cranes[c], np.stack([pts[c].pre_pick, pts[c].q_pick, pts[c].pre_pick]))
-        parts[c].append(down)
-        parts[1 - c].append(_hold(pts[1 - c].pre_pick, cranes[1 - c], down.duration))
-    parts[0].append(legs[1][0])
-    parts[1].append(legs[1][1])
-    for c in range(2):
-        down = time_path(cranes[c], np.stack([pts[c].pre_place, pts[c].q_place]))
-        parts[c].append(down)
-        parts[1 - c].append(_hold(parts[1 - c][-1].waypoints[-1], cranes[1 - c], down.duration))
-    durations = np.cumsum([p.duration for p in parts[0]])
-    t_pick = [durations[1] - parts[0][1].duration / 2, durations[2] - parts[1][2].duration / 2]
-    t_release = [durations[4], durations[5]]
-    for c in range(2):
-        traj = concat(parts[c])
-        r = results[c]
-        r.ok, r.trajectory = True, traj
-        r.t_pick, r.t_release = float(t_pick[c]), float(t_release[c])
-        r.path_length = hook_length(cranes[c], traj)
+        legs.append(_smooth_joint(problem, cranes, path))
     timed_scene = leg_scene(site, tuple(order), ())
     timed = Checker(timed_scene, start, flags)
+    timed_radius = np.array([reach_radius(timed_scene, k, True) for k in range(n)])
     speed = sum(radius[c] * cranes[c].max_speed[0] + 2.0 for c in range(2))
-    _, q, loaded = _timed_samples(site, results, speed, 2 * config.delta_m)
-    if not certify_timed(
-        timed, q, loaded, np.array([reach_radius(timed_scene, k, True) for k in range(n)])
-    )[0]:
+    for together in (True, False):  # the approaches at once if the 2 m rule allows, else in turn
+        parts, t_pick, t_release = _assemble(legs, pts, cranes, together)
+        for c in range(2):
+            v, a = (np.asarray(x, float) for x in (cranes[c].max_speed, cranes[c].max_accel))
+            r = results[c]
+            r.ok, r.trajectory = True, Chain(tuple(parts[c]), v, a)
+            r.t_pick, r.t_release = t_pick[c], t_release[c]
+            r.path_length = hook_length(cranes[c], r.trajectory)
+        _, q, loaded = _timed_samples(site, results, speed, 2 * config.delta_m)
+        if certify_timed(timed, q, loaded, timed_radius)[0]:
+            break
+    else:
         return fail("the timed joint motion breaks the 2 m rule between samples")
     plan = to_lift_plan(site, results, "joint")
     spent = time.perf_counter() - t0

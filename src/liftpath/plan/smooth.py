@@ -55,9 +55,13 @@ class BlendedPath:
     """A C¹ path in scaled q (q / top speeds): straight pieces and quadratic blends."""
 
     poly: PPoly
-    """s -> scaled q (3,), s in [0, length]"""
+    """s -> scaled q (3,), s in [0, length] (3c for c cranes)"""
     scale: np.ndarray
     """(3,) the top speeds that scale each axis"""
+
+    @property
+    def dof(self) -> int:
+        return len(self.scale)
 
     @property
     def knots(self) -> np.ndarray:
@@ -71,7 +75,7 @@ class BlendedPath:
 
 def _line(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
     length = float(np.linalg.norm(b - a))
-    return np.stack([np.zeros(3), (b - a) / length, a]), length
+    return np.stack([np.zeros_like(a), (b - a) / length, a]), length
 
 
 def _bezier(a: np.ndarray, corner: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
@@ -83,7 +87,8 @@ def _bezier(a: np.ndarray, corner: np.ndarray, b: np.ndarray) -> tuple[np.ndarra
 
 
 def blended(waypoints: np.ndarray, scale: np.ndarray, blends: np.ndarray) -> BlendedPath:
-    """The path through waypoints (k, 3) (slew unwrapped), corner i rounded off by a blend that
+    """The path through waypoints (k, 3) (slew unwrapped; or (k, 3c) for c cranes at once, each
+    crane's slew, trolley and hook in turn), corner i rounded off by a blend that
     leaves each of its segments ``blends[i]`` seconds (scaled length) from the corner, at most
     half the segment and at least ``MIN_BLEND_S``, where the crane all but stops."""
     scale = np.asarray(scale, float)
@@ -155,7 +160,7 @@ class Smooth:
         s, sd, _ = self._params(t)
         scale = self.path.scale
         q = self.path.poly(s) * scale
-        q[:, 0] = wrap(q[:, 0])
+        q[:, 0::3] = wrap(q[:, 0::3])  # every crane's slew
         return q, self.path.poly(s, 1) * sd[:, None] * scale
 
     def acceleration(self, t: np.ndarray) -> np.ndarray:
@@ -163,6 +168,32 @@ class Smooth:
         s, sd, u = self._params(t)
         p = self.path.poly
         return (p(s, 2) * sd[:, None] ** 2 + p(s, 1) * u[:, None]) * self.path.scale
+
+
+@dataclass(frozen=True)
+class CraneView:
+    """One crane's axes of a motion of several cranes (``Smooth`` over 3c axes)."""
+
+    motion: Smooth
+    crane: int
+    """which crane of the motion (its axes 3 crane ... 3 crane + 2)"""
+
+    @property
+    def duration(self) -> float:
+        return self.motion.duration
+
+    @property
+    def v_max(self) -> np.ndarray:
+        return self.motion.v_max[3 * self.crane : 3 * self.crane + 3]
+
+    @property
+    def a_max(self) -> np.ndarray:
+        return self.motion.a_max[3 * self.crane : 3 * self.crane + 3]
+
+    def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        cols = slice(3 * self.crane, 3 * self.crane + 3)
+        q, v = self.motion.sample(t)
+        return q[:, cols], v[:, cols]
 
 
 def _path_for_toppra(path: BlendedPath) -> object:
@@ -176,7 +207,7 @@ def _path_for_toppra(path: BlendedPath) -> object:
 
         @property
         def dof(self) -> int:
-            return 3
+            return path.dof
 
         @property
         def path_interval(self) -> np.ndarray:
@@ -200,14 +231,14 @@ def _grid(path: BlendedPath) -> np.ndarray:
 
 def time_optimal(path: BlendedPath, a_max: np.ndarray) -> Smooth:
     """The fastest motion along a blended path from rest to rest within the axes' top speeds
-    (the path's scale) and accelerations ``a_max`` (3,)."""
+    (the path's scale) and accelerations ``a_max`` (3,) (3c for c cranes moving together)."""
     import toppra
     import toppra.algorithm
     import toppra.constraint
 
     logging.getLogger("toppra").setLevel(logging.ERROR)
     v_max, a_max = path.scale, np.asarray(a_max, float)
-    ones = np.ones(3)
+    ones = np.ones(path.dof)
     grid = _grid(path)
     constraints = [
         toppra.constraint.JointVelocityConstraint(np.stack([-ones, ones], 1)),
@@ -337,12 +368,12 @@ def smooth_half(
             break
         far = np.where(shrinkable, np.linalg.norm(gap / scale, axis=1), np.inf)
         i = inner[int(np.argmin(far))]
-        blends[i] = 0.5 * min(blends[i], _half_segment(half.waypoints, scale, i))
+        blends[i] = 0.5 * min(blends[i], half_segment(half.waypoints, scale, i))
         if blends[i] < 0.05:
             blends[i] = MIN_BLEND_S
     return None, cert, ()
 
 
-def _half_segment(waypoints: np.ndarray, scale: np.ndarray, i: int) -> float:
+def half_segment(waypoints: np.ndarray, scale: np.ndarray, i: int) -> float:
     w = waypoints / scale
     return 0.5 * min(np.linalg.norm(w[i] - w[i - 1]), np.linalg.norm(w[i + 1] - w[i]))
