@@ -57,3 +57,20 @@ def test_the_set_down_approach_is_clear_and_the_same_move_beside_the_slot_is_not
     beside = inverse_kinematics(crane, hook + np.array([3.65, 0, 0]))  # onto installed N05
     top = np.array([beside[0], beside[1], pts.pre_place[2]])
     assert not certify_descent(checker, 0, top, beside, 1).ok
+
+
+def test_batched_segments_are_certified_exactly_as_one_at_a_time(loaded_checker):
+    from liftpath.plan.certificate import certify_segments
+
+    rng = np.random.default_rng(4)
+    a = np.stack(
+        [rng.uniform(-np.pi, np.pi, 40), rng.uniform(5, 40, 40), rng.uniform(3, 30, 40)], 1
+    )
+    b = a + rng.uniform([-0.8, -10, -8], [0.8, 10, 8], (40, 3))
+    b[:, 1:] = np.clip(b[:, 1:], [3, 3], [40, 34])
+    batched = certify_segments(loaded_checker, 0, a, b)
+    alone = [
+        certify_path(loaded_checker, 0, np.stack([x, y])).ok for x, y in zip(a, b, strict=True)
+    ]
+    np.testing.assert_array_equal(batched, alone)
+    assert 0 < batched.sum() < len(batched)  # some pass, some do not: the test can tell them apart
