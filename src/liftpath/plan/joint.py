@@ -4,11 +4,12 @@ RRT-Connect (OMPL) in (SO(2) x R²)² plans both cranes' empty travel to their p
 configurations at once, then both loaded travels to pre-place; the cranes pick up at once and set
 down at once where the 2 m rule allows it, else one after the other (the second waits over its
 pick point). A joint state is valid when both cranes keep the clearance rule and the 2 m rule
-holds between them; a joint motion is certified sample by sample with each crane's own displacement bound for its clearance and the
-sum of both for the separation. Each joint leg is blended and timed by TOPP-RA as one six-axis
-path (``plan.smooth``) and certified as timed (``certify_joint_motion``); where no blend
-certifies, each straight 6-D segment is timed with one path parameter for all six axes, so that
-both cranes move on the segment that was certified, start together and arrive together.
+holds between them; a joint motion is certified sample by sample with each crane's own
+displacement bound for its clearance and the sum of both for the separation. Each joint leg is
+blended and timed by TOPP-RA as one six-axis path (``plan.smooth``) and certified as timed
+(``certify_joint_motion``); where no blend certifies, each straight 6-D segment is timed with one
+path parameter for all six axes, so that both cranes move on the segment that was certified,
+start together and arrive together.
 """
 
 from __future__ import annotations
