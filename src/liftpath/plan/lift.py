@@ -135,14 +135,13 @@ def shortcut(problem: LegProblem, path: np.ndarray) -> np.ndarray:
     several later ones whose motion certifies (all of them in one batched query), in budget."""
     path = unwrap_path(path)
     kept, i = [0], 0
-    while i < len(path) - 1:
-        # the farthest first, the next one excluded, at most SHORTCUT_CANDIDATES spread between
-        last = len(path) - 1
-        later = np.unique(np.linspace(last, min(i + 2, last), SHORTCUT_CANDIDATES).round())
-        later = later[::-1][later[::-1] > i + 1].astype(int)
-        if len(later) == 0 or problem.time_left() <= 0:
+    last = len(path) - 1
+    while i < last:
+        if i + 2 > last or problem.time_left() <= 0:
             kept += list(range(i + 1, len(path)))
             break
+        # the farthest first, the next one excluded: SHORTCUT_CANDIDATES spread in between
+        later = np.unique(np.linspace(i + 2, last, SHORTCUT_CANDIDATES).round().astype(int))[::-1]
         ok = certify_segments(
             problem.checker,
             problem.k,
@@ -187,7 +186,7 @@ class LiftResult:
     module: str
     ok: bool
     trajectory: Chain | None = None
-    """the timed lift (a ``Chain``; the joint planner gives ``timing.Trajectory`` per crane)"""
+    """the timed lift: a ``Chain`` of timed motions"""
     t_pick: float = 0.0
     t_release: float = 0.0
     reason: str = ""
