@@ -3,7 +3,7 @@
 # scratch"). Everything not set here is as configs/default.yaml.
 reward: shaped          # progress along the way in and over the site, a bounded fine term
 mid_lift_starts: 0.5    # half the training lifts start part-way along their way (redrawn)
-corridor_radius_from_m: 1.5   # training corridors of 1.5 m radius at first, narrowing to the site's
+corridor_radius_from_m: 2.5   # training corridors of 2.5 m radius at first, narrowing to the site's
 corridor_narrowed_by: 0.6     # 0.5 m by 60 % of the budget (held-out lifts: always the site's)
 ppo:
   residual: false
