@@ -250,6 +250,34 @@ class Certificate:
     """the time of the first sample or step that failed (timed motions; nan: none)"""
 
 
+FOURTHS = np.array([0.25, 0.5, 0.75])
+"""where a step that is not certified is split for the next refinement"""
+
+
+def _breaches(values: list[tuple[np.ndarray, float]], d: np.ndarray) -> tuple[np.ndarray, ...]:
+    """(S,) samples and (S-1,) steps that break a rule: values are (clearance (S,), rule) pairs
+    and d (S-1,) each step's displacement bound; a step passes where (c_i + c_j - d) / 2 keeps
+    the rule."""
+    bad_state = np.zeros(len(d) + 1, bool)
+    bad_step = np.zeros(len(d), bool)
+    for c, rule in values:
+        bad_state |= c < rule
+        bad_step |= 0.5 * (c[:-1] + c[1:] - d) < rule
+    return bad_state, bad_step
+
+
+def _own_rules(checker: Checker, ext: np.ndarray, inn: np.ndarray, k: int) -> list[tuple]:
+    """Crane k's clearance rule and every pair's separation rule, as ``_breaches`` takes them."""
+    clr, sep = checker.rules
+    return [(ext[:, k], clr)] + [(inn[:, p], sep) for p in range(inn.shape[1])]
+
+
+def _refined_times(t: np.ndarray, bad_step: np.ndarray) -> np.ndarray:
+    """The sample times with every failing step split into four."""
+    failing = np.flatnonzero(bad_step)
+    return np.unique(np.r_[t, (t[failing, None] + np.diff(t)[failing, None] * FOURTHS).ravel()])
+
+
 def certify_path(
     checker: Checker, k: int, path: np.ndarray, delta: float = DELTA, refine: int = 2
 ) -> Certificate:
@@ -260,19 +288,13 @@ def certify_path(
 
     q, seg = densify(unwrap_path(path), r, delta)
     total = 0
-    clr, sep = checker.rules
     for level in range(refine + 1):
         ext, inn = checker.query_moving(k, q)
         total += len(q)
         d = displacement(r, np.diff(q, axis=0))
         if loaded:
             d = d + corridor_risk(checker.scene, k, q)
-        values = [(ext[:, k], clr)] + [(inn[:, p], sep) for p in range(inn.shape[1])]
-        bad_state = np.zeros(len(q), bool)
-        bad_step = np.zeros(len(q) - 1, bool)
-        for c, thr in values:
-            bad_state |= c < thr
-            bad_step |= 0.5 * (c[:-1] + c[1:] - d) < thr
+        bad_state, bad_step = _breaches(_own_rules(checker, ext, inn, k), d)
         min_ext = float(ext[:, k].min())
         min_int = float(inn.min()) if inn.size else FAR
         if bad_state.any():
@@ -295,10 +317,6 @@ def certify_path(
     raise AssertionError("unreachable")
 
 
-FOURTHS = np.array([0.25, 0.5, 0.75])
-"""where a step that is not certified is split for the next refinement"""
-
-
 def certify_segments(
     checker: Checker, k: int, starts: np.ndarray, ends: np.ndarray, delta: float = DELTA
 ) -> np.ndarray:
@@ -315,19 +333,13 @@ def certify_segments(
     owner = np.repeat(np.arange(len(pieces)), [len(p) for p in pieces])
     q = np.concatenate(pieces)
     ok = np.ones(len(pieces), bool)
-    clr, sep = checker.rules
     for level in range(3):
         ext, inn = checker.query_moving(k, q)
         d = displacement(r, np.diff(q, axis=0))
         if loaded:
             d = d + corridor_risk(checker.scene, k, q)
-        same = owner[:-1] == owner[1:]
-        bad_state = np.zeros(len(q), bool)
-        bad_step = np.zeros(len(q) - 1, bool)
-        for c, thr in [(ext[:, k], clr)] + [(inn[:, p], sep) for p in range(inn.shape[1])]:
-            bad_state |= c < thr
-            bad_step |= 0.5 * (c[:-1] + c[1:] - d) < thr
-        bad_step &= same
+        bad_state, bad_step = _breaches(_own_rules(checker, ext, inn, k), d)
+        bad_step &= owner[:-1] == owner[1:]
         ok[owner[bad_state]] = False
         unsure = np.zeros(len(pieces), bool)
         unsure[owner[:-1][bad_step]] = True
@@ -387,7 +399,6 @@ def certify_motion(
     n = max(2, math.ceil(motion.duration * top / delta) + 1)
     edges = [t for span in exempt for t in span]
     t = np.unique(np.r_[np.linspace(0.0, motion.duration, n), edges])
-    clr, sep = checker.rules
     total = 0
     for level in range(refine + 1):
         q, v = motion.sample(t)
@@ -405,11 +416,7 @@ def certify_motion(
         d = travel_bound(r, np.diff(t), v[:-1], v[1:], motion.v_max, motion.a_max)
         if loaded:
             d = d + corridor_risk(checker.scene, k, q)
-        bad_state = np.zeros(len(t), bool)
-        bad_step = np.zeros(len(t) - 1, bool)
-        for c, thr in [(ext[:, k], clr)] + [(inn[:, p], sep) for p in range(inn.shape[1])]:
-            bad_state |= c < thr
-            bad_step |= 0.5 * (c[:-1] + c[1:] - d) < thr
+        bad_state, bad_step = _breaches(_own_rules(checker, ext, inn, k), d)
         bad_state &= ~inside
         bad_step &= ~ends_in
         checked = ~inside
@@ -423,9 +430,7 @@ def certify_motion(
         if level == refine:
             at = float(t[np.argmax(bad_step)])
             return Certificate(False, min_ext, min_int, total, "motion not certified", -1, at)
-        steps = np.flatnonzero(bad_step)
-        extra = t[steps, None] + np.diff(t)[steps, None] * np.array([0.25, 0.5, 0.75])
-        t = np.unique(np.r_[t, extra.ravel()])
+        t = _refined_times(t, bad_step)
     raise AssertionError("unreachable")
 
 
@@ -450,9 +455,7 @@ def certify_joint_motion(
         full[:, list(idx)] = q.reshape(len(t), len(idx), 3)
         ext, inn = checker.query(full)
         total += len(t)
-        bad_state = np.zeros(len(t), bool)
-        bad_step = np.zeros(len(t) - 1, bool)
-        steps = []
+        checks, steps = [], []
         for c, k in enumerate(idx):
             axes = slice(3 * c, 3 * c + 3)
             limits = motion.v_max[axes], motion.a_max[axes]
@@ -460,12 +463,11 @@ def certify_joint_motion(
             if checker.loaded[k]:
                 d = d + corridor_risk(checker.scene, k, q[:, axes])
             steps.append(d)
-            bad_state |= ext[:, k] < clr
-            bad_step |= 0.5 * (ext[:-1, k] + ext[1:, k] - d) < clr
+            checks.append(_breaches([(ext[:, k], clr)], d))
         if inn.shape[1]:
-            c_int = inn.min(1)
-            bad_state |= c_int < sep
-            bad_step |= 0.5 * (c_int[:-1] + c_int[1:] - sum(steps)) < sep
+            checks.append(_breaches([(inn.min(1), sep)], sum(steps)))
+        bad_state = np.any([b for b, _ in checks], 0)
+        bad_step = np.any([b for _, b in checks], 0)
         min_ext = float(ext[:, list(idx)].min())
         min_int = float(inn.min()) if inn.size else FAR
         if bad_state.any() or (bad_step.any() and level == refine):
@@ -473,9 +475,7 @@ def certify_joint_motion(
             return Certificate(False, min_ext, min_int, total, "joint motion not certified", -1, at)
         if not bad_step.any():
             return Certificate(True, min_ext, min_int, total)
-        failing = np.flatnonzero(bad_step)
-        extra = t[failing, None] + np.diff(t)[failing, None] * FOURTHS
-        t = np.unique(np.r_[t, extra.ravel()])
+        t = _refined_times(t, bad_step)
     raise AssertionError("unreachable")
 
 

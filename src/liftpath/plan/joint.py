@@ -144,11 +144,17 @@ def _rrt_connect(problem: JointProblem, a: np.ndarray, b: np.ndarray) -> np.ndar
     return q
 
 
-def _time_joint(cranes: list, path: np.ndarray) -> list[Trajectory]:
-    """Both cranes' trajectories along a joint path (m, 2, 3), one path parameter per segment."""
+def _unwrapped(path: np.ndarray) -> np.ndarray:
+    """A joint path (m, 2, 3) with each crane's slew steps the short way round."""
     wp = path.copy()
     for i in range(1, len(wp)):
         wp[i, :, 0] = wp[i - 1, :, 0] + wrap(wp[i, :, 0] - wp[i - 1, :, 0])
+    return wp
+
+
+def _time_joint(cranes: list, path: np.ndarray) -> list[Trajectory]:
+    """Both cranes' trajectories along a joint path (m, 2, 3), one path parameter per segment."""
+    wp = _unwrapped(path)
     times, limits = [0.0], []
     for i in range(len(wp) - 1):
         lims = [
@@ -180,9 +186,7 @@ def _smooth_joint(problem: JointProblem, cranes: list, path: np.ndarray) -> list
     """Both cranes along a joint path (m, 2, 3) as one six-axis motion, blended and timed by
     TOPP-RA (``plan.smooth``) and certified as timed (``certify_joint_motion``): every blend
     halved up to three times where it fails, then the straight 6-D segments rest to rest."""
-    wp = path.copy()
-    for i in range(1, len(wp)):
-        wp[i, :, 0] = wp[i - 1, :, 0] + wrap(wp[i, :, 0] - wp[i - 1, :, 0])
+    wp = _unwrapped(path)
     flat = wp.reshape(len(wp), 6)
     scale = np.concatenate([np.asarray(c.max_speed, float) for c in cranes])
     accel = np.concatenate([np.asarray(c.max_accel, float) for c in cranes])
