@@ -28,7 +28,14 @@ from liftpath.crane.kinematics import hook_position, step_motion, within, wrap_a
 from liftpath.crane.params import crane_params
 from liftpath.env.observe import OBS_SIZE, nearest_direction, observe
 from liftpath.env.reward import RewardConfig, max_step_penalty, reward_terms
-from liftpath.env.types import EnvParams, EnvState, TaskPool, pack_tasks, unpack_task
+from liftpath.env.types import (
+    EnvParams,
+    EnvState,
+    ShieldMemory,
+    TaskPool,
+    pack_tasks,
+    unpack_task,
+)
 from liftpath.site.model import Site
 from liftpath.sweep import CappedClearance, SweepPlan, capped_clearance, sweep_plan, sweep_tables
 
@@ -133,6 +140,7 @@ def _initial_state(params: EnvParams, task: chex.Array) -> EnvState:
         task_row=row,
         t=jnp.zeros((), jnp.int32),
         episode_return=jnp.zeros((n,)),
+        shield=ShieldMemory.fresh(n),
     )
 
 
@@ -184,15 +192,19 @@ def _internal_per_crane(clr: object, n: int) -> tuple[chex.Array, chex.Array]:
     return jnp.repeat(clr.internal, 2), jnp.repeat(~clr.internal_ok, 2)
 
 
-def _step(env: DualCraneEnv, params: EnvParams, state: EnvState, action: chex.Array) -> tuple:
+def commanded(state: EnvState, action: chex.Array) -> chex.Array:
+    """The command the drives obey: clipped to [-1, 1], zero for cranes without a lift."""
+    return jnp.where(_task_fields(state).active[:, None], jnp.clip(action, -1.0, 1.0), 0.0)
+
+
+def transition(params: EnvParams, state: EnvState, action: chex.Array) -> tuple:
+    """The physics of one step: the drives, then the hook attaching or releasing its module.
+
+    Returns (the moved state, attached (n,), released (n,)); ``action`` as ``commanded`` gives.
+    """
     t = _task_fields(state)
-    n = state.q.shape[0]
-    action = jnp.where(t.active[:, None], jnp.clip(action, -1.0, 1.0), 0.0)
     q, v = step_motion(params.cranes, state.q, state.v, action, params.dt)
     hook = hook_position(params.cranes, q)
-    target = _target_hook(state)
-    way = _way_in(params, target, hook_position(params.cranes, state.q))
-    next_way = _way_in(params, target, hook)
     working = t.active & ~state.done
     # The slings must be taut to lift: the hook attaches at or above the pick point, never below.
     taut = hook[:, 2] >= t.pick_hook[:, 2] - 1e-3
@@ -203,6 +215,17 @@ def _step(env: DualCraneEnv, params: EnvParams, state: EnvState, action: chex.Ar
     done = state.done | released
     v = jnp.where((attached | released)[:, None], 0.0, v)  # hooking on and off happen at rest
     moved = state.replace(q=q, v=v, loaded=loaded, done=done, t=state.t + 1)
+    return moved, attached, released
+
+
+def _step(env: DualCraneEnv, params: EnvParams, state: EnvState, action: chex.Array) -> tuple:
+    t = _task_fields(state)
+    n = state.q.shape[0]
+    action = commanded(state, action)
+    moved, attached, released = transition(params, state, action)
+    target = _target_hook(state)
+    way = _way_in(params, target, hook_position(params.cranes, state.q))
+    next_way = _way_in(params, target, hook_position(params.cranes, moved.q))
 
     clr = env.clearance(params, moved)
     obs, error = env.observe(params, moved, clr)
@@ -210,13 +233,13 @@ def _step(env: DualCraneEnv, params: EnvParams, state: EnvState, action: chex.Ar
     external_hit = t.present & ~clr.external_ok
     internal_hit = internal_hit & t.present
     collided = jnp.any(external_hit | internal_hit)
-    finished = jnp.all(done | ~t.active)
+    finished = jnp.all(moved.done | ~t.active)
     steps_left = (params.max_steps - moved.t).astype(jnp.float32)
     terms = reward_terms(
         params.reward,
         error,
         action,
-        t.active & ~done,
+        t.active & ~moved.done,
         attached,
         released,
         clr.external,
@@ -244,8 +267,8 @@ def _step(env: DualCraneEnv, params: EnvParams, state: EnvState, action: chex.Ar
         "released": released,
         "episode_return": moved.episode_return,
         "episode_length": moved.t,
-        "q": q,
-        "loaded": loaded,
+        "q": moved.q,
+        "loaded": moved.loaded,
         "action": action,
     }
     return obs, moved, reward, terminated, truncated, info

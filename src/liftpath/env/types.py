@@ -45,6 +45,27 @@ class EnvParams:
 
 
 @chex.dataclass(frozen=True)
+class ShieldMemory:
+    """What the anti-collision shield (``liftpath.shield``) carries from step to step; an
+    environment without a shield keeps it as it starts."""
+
+    margin: chex.Array  # (n,) least margin [m] of the braking envelope last accepted
+    held: chex.Array  # (n,) bool: the shield braked the crane instead of its command
+    backing: chex.Array  # (n,) int32 control steps of backing off left
+    retreat: chex.Array  # (n, 3) the command the crane backs off with
+
+    @classmethod
+    def fresh(cls, n: int) -> ShieldMemory:
+        """At a start: every crane stands still, nothing held (the first step starts slowly)."""
+        return cls(
+            margin=jnp.zeros((n,)),
+            held=jnp.zeros((n,), bool),
+            backing=jnp.zeros((n,), jnp.int32),
+            retreat=jnp.zeros((n, 3)),
+        )
+
+
+@chex.dataclass(frozen=True)
 class EnvState:
     q: chex.Array  # (n, 3) slew [rad], trolley [m], hook depth [m]
     v: chex.Array  # (n, 3) axis velocities [rad/s, m/s, m/s]
@@ -54,6 +75,7 @@ class EnvState:
     task_row: chex.Array  # (F,) that task, packed: read by every step without a gather
     t: chex.Array  # () int32 control steps since reset
     episode_return: chex.Array  # (n,) reward summed since reset
+    shield: ShieldMemory  # the shield's memory (unused without one)
 
 
 def _row_layout(n: int) -> list[tuple[str, tuple[int, ...]]]:

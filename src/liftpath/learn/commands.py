@@ -134,7 +134,7 @@ def train_command(
 
 def evaluate_command(
     policy: Annotated[
-        str, typer.Option("--policy", help="policy folder, or 'bundled'")
+        str, typer.Option("--policy", help="policy folder, 'bundled', 'scripted' or 'random'")
     ] = "bundled",
     stage: Annotated[str, typer.Option("--stage", help="c1, c2 or c3")] = "c3",
     episodes: Annotated[int, typer.Option("--episodes", min=1, help="held-out episodes")] = 1000,
@@ -143,32 +143,40 @@ def evaluate_command(
         Path | None, typer.Option("--site", help="site file (case study if unset)")
     ] = None,
     tasks: Annotated[str, typer.Option("--tasks", help="random or casestudy")] = "random",
+    shield: Annotated[
+        bool, typer.Option("--shield", help="guard every command with the anti-collision shield")
+    ] = False,
     as_json: Annotated[bool, typer.Option("--json", help="print JSON")] = False,
 ) -> None:
     """Evaluate policies on random lifts: success, collisions, least clearances, lift time."""
-    from liftpath.env.core import make
-    from liftpath.learn.evaluate import evaluate, network_policy, scripted_policy
+    import jax
+
+    from liftpath.env.core import _resolve_site, make
+    from liftpath.learn.evaluate import evaluate, network_policy, random_policy, scripted_policy
     from liftpath.learn.policy import load_policy
+    from liftpath.shield import shielded
 
     if stage not in ("c1", "c2", "c3"):
         raise LiftpathError(f"--stage: unknown stage {stage!r} (c1, c2 or c3)")
-    env, params = make(
-        site=None if site is None else str(site),
-        stage=stage,
-        tasks=tasks,
-        n_tasks=episodes,
-        seed=seed,
-    )
+    the_site = _resolve_site(None if site is None else str(site))
+    env, params = make(site=the_site, stage=stage, tasks=tasks, n_tasks=episodes, seed=seed)
+    if shield:
+        env = shielded(env, the_site, float(params.dt))
     if policy == "scripted":
         result = evaluate(env, params, scripted_policy, params, episodes)
+    elif policy == "random":
+        result = evaluate(env, params, random_policy, jax.random.PRNGKey(seed), episodes)
     else:
         nets, stats, _ = load_policy(policy)
         result = evaluate(env, params, network_policy, (nets, stats), episodes)
-    result = {"policy": policy, "stage": stage, "seed": seed} | result
+    result = {"policy": policy, "stage": stage, "seed": seed, "shield": shield} | result
     if as_json:
         sys.stdout.write(json.dumps(result, indent=2) + "\n")
         return
-    table = Table(title=f"{policy} policy, stage {stage}, {episodes} episodes (seed {seed})")
+    guarded = ", shielded" if shield else ""
+    table = Table(
+        title=f"{policy} policy{guarded}, stage {stage}, {episodes} episodes (seed {seed})"
+    )
     table.add_column("measure")
     table.add_column("value", justify="right")
     rows = [
@@ -180,6 +188,8 @@ def evaluate_command(
         ("mean lift time [s]", _num(result["mean_lift_time_s"], 1)),
         ("lift time / time-optimal bound", _num(result["lift_time_ratio"])),
     ]
+    if shield:
+        rows.append(("steps the shield changed", f"{result['shield_interventions']:,}"))
     for row in rows:
         table.add_row(*row)
     Console().print(table)

@@ -14,7 +14,9 @@ noise. Reported over all episodes:
 - ``mean_lift_time_s``: mean time from the start to set-down, over the lifts completed in
   successful episodes (one lift per moving crane);
 - ``lift_time_ratio``: mean over those lifts of lift time / ``lower_bound_time`` (each axis at its
-  limits, no obstacles; see ``liftpath.plan.timing``).
+  limits, no obstacles; see ``liftpath.plan.timing``);
+- ``shield_interventions``: steps in which the anti-collision shield (``liftpath.shield``)
+  changed a command (0 without one), out of ``steps``, the steps of every episode.
 """
 
 from __future__ import annotations
@@ -57,6 +59,7 @@ def episode_runner(env: DualCraneEnv, policy: Policy, n_episodes: int) -> Callab
             "min_external": jnp.full((b,), jnp.inf),
             "min_external_outside": jnp.full((b,), jnp.inf),
             "min_internal": jnp.full((b,), jnp.inf),
+            "interventions": jnp.zeros((b,), jnp.int32),
         }
 
         def body(carry: tuple) -> tuple:
@@ -89,6 +92,7 @@ def episode_runner(env: DualCraneEnv, policy: Policy, n_episodes: int) -> Callab
                 "min_internal": jnp.where(
                     live, jnp.minimum(acc["min_internal"], internal), acc["min_internal"]
                 ),
+                "interventions": acc["interventions"] + (live & _intervened(info)),
             }
 
             def keep(old: chex.Array, new: chex.Array) -> chex.Array:
@@ -104,6 +108,13 @@ def episode_runner(env: DualCraneEnv, policy: Policy, n_episodes: int) -> Callab
         return acc | {"task": tasks}
 
     return jax.jit(run)
+
+
+def _intervened(info: dict) -> chex.Array:
+    """(B,) whether the shield changed any crane's command in this step (never without one)."""
+    if "shield_intervened" not in info:
+        return jnp.zeros(info["collision"].shape, bool)
+    return jnp.any(info["shield_intervened"], -1)
 
 
 def run_episodes(
@@ -142,6 +153,8 @@ def summarise(params: EnvParams, episodes: dict[str, np.ndarray]) -> dict[str, f
         "min_internal_clearance_m": least(episodes["min_internal"]),
         "mean_lift_time_s": float(np.mean(times)) if times else None,
         "lift_time_ratio": float(np.mean(ratios)) if ratios else None,
+        "shield_interventions": int(np.sum(episodes["interventions"])),
+        "steps": int(np.sum(episodes["length"])),
     }
 
 
@@ -157,6 +170,12 @@ def network_policy(theta: tuple[dict, dict], obs: chex.Array, state: EnvState) -
     from liftpath.learn.networks import deterministic_action
 
     return deterministic_action(theta[0], theta[1], obs)
+
+
+def random_policy(theta: chex.PRNGKey, obs: chex.Array, state: EnvState) -> chex.Array:
+    """Uniform random commands in [-1, 1], drawn afresh every step; ``theta`` = a PRNG key."""
+    key = jax.random.fold_in(theta, jnp.max(state.t))
+    return jax.random.uniform(key, (*obs.shape[:-1], 3), minval=-1.0, maxval=1.0)
 
 
 def scripted_policy(theta: EnvParams, obs: chex.Array, state: EnvState) -> chex.Array:

@@ -58,7 +58,14 @@ class PPOConfig:
     ent_coef: float = 0.0
     """entropy bonus weight"""
     lr: float = 3e-4
-    """Adam learning rate (constant)"""
+    """Adam learning rate"""
+    lr_final: float | None = None
+    """where the learning rate falls to, linearly from ``lr_falls_from`` to ``lr_falls_to`` env
+    steps of the stage (None: it stays at ``lr``)"""
+    lr_falls_from: int = 0
+    """env steps of the stage at which the learning rate starts to fall"""
+    lr_falls_to: int = 0
+    """env steps of the stage at which it reaches ``lr_final``"""
     max_grad_norm: float = 0.5
     """global gradient-norm clip"""
     hidden: tuple[int, ...] = (64, 64)
@@ -166,11 +173,23 @@ class PPO:
         self.rows = self.envs_per_lane * config.num_steps
         """rows of each update's batch per crane slot"""
         self.tx = optax.chain(
-            optax.clip_by_global_norm(config.max_grad_norm), optax.adam(config.lr, eps=1e-5)
+            optax.clip_by_global_norm(config.max_grad_norm),
+            optax.adam(self._learning_rate(), eps=1e-5),
         )
         self.bc_tx = optax.chain(
             optax.clip_by_global_norm(config.max_grad_norm), optax.adam(config.bc_lr, eps=1e-5)
         )
+
+    def _learning_rate(self) -> float | optax.Schedule:
+        """PPO's learning rate: constant, or falling linearly as ``lr_final`` says (a stage's
+        optimiser is fresh, so its step count is the stage's gradient steps)."""
+        cfg = self.cfg
+        if cfg.lr_final is None:
+            return cfg.lr
+        per_env_step = cfg.update_epochs * cfg.num_minibatches / cfg.batch_size
+        begin = int(cfg.lr_falls_from * per_env_step)
+        span = max(int((cfg.lr_falls_to - cfg.lr_falls_from) * per_env_step), 1)
+        return optax.linear_schedule(cfg.lr, cfg.lr_final, span, begin)
 
     # INITIALISE
 

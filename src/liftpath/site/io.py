@@ -7,6 +7,7 @@ what is wrong; nothing else in liftpath needs to look at a file's raw contents.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -17,7 +18,16 @@ import yaml
 
 from liftpath.errors import SiteError
 from liftpath.files import atomic_write
-from liftpath.site.model import Crane, CraneGeometry, Module, Obstacle, Pose, Rules, Site
+from liftpath.site.model import (
+    Crane,
+    CraneGeometry,
+    Module,
+    Obstacle,
+    Pose,
+    Rules,
+    ShieldRules,
+    Site,
+)
 from liftpath.site.schema import FORMAT, SITE_SCHEMA
 from liftpath.site.validate import validate_site
 from liftpath.validation import check_format, check_schema, field_path, read_text
@@ -167,6 +177,7 @@ def _to_site(d: dict) -> Site:
         corridor_radius_m=corridor.get("radius_m", defaults.corridor_radius_m),
         corridor_height_m=corridor.get("height_m", defaults.corridor_height_m),
         corridor_clearance_m=corridor.get("min_clearance_m", defaults.corridor_clearance_m),
+        shield=ShieldRules(**r.get("shield", {})),
     )
     return Site(
         name=d["name"],
@@ -200,6 +211,7 @@ def site_to_dict(site: Site) -> dict:
                 "height_m": r.corridor_height_m,
                 "min_clearance_m": r.corridor_clearance_m,
             },
+            "shield": dataclasses.asdict(r.shield),
         },
         "cranes": [_crane_dict(c) for c in site.cranes],
         "obstacles": [_obstacle_dict(o) for o in site.obstacles],

@@ -14,6 +14,29 @@ Vec2 = tuple[float, float]
 Vec3 = tuple[float, float, float]
 
 
+SHIELD_PRIORITIES = ("loaded", "lower", "id")
+"""which crane keeps moving when the shield holds both: the one carrying a module, the one with
+the lower jib, or the first in the site's list"""
+
+
+@dataclass(frozen=True)
+class ShieldRules:
+    """The zones of the anti-collision shield (``liftpath.shield``, docs/shield.md)."""
+
+    stop_margin_m: float = 0.0
+    """clearance the predicted braking envelope keeps beyond the 0.6 m and 2 m rules (the stop
+    zone's edge; 0: the rules themselves); the load inside its approach corridor keeps the
+    corridor's own rule"""
+    slow_down_m: float = 2.0
+    """margin beyond the stop zone within which commands are scaled down (the slow-down zone)"""
+    slow_down_speed: float = 0.3
+    """fraction of each commanded speed that is left at the stop zone's edge"""
+    priority: str = "loaded"
+    """right of way when both cranes are held: one of ``SHIELD_PRIORITIES``"""
+    back_off_steps: int = 6
+    """control steps for which the other crane then backs off (its command reversed)"""
+
+
 @dataclass(frozen=True)
 class Rules:
     """Clearance rules (defaults from GB 5144-2006) and the set-down approach exemption."""
@@ -28,6 +51,8 @@ class Rules:
     """height of that corridor above the module's bottom at the pick or place pose"""
     corridor_clearance_m: float = 0.0
     """least load clearance inside the corridor (0 allows touching, never penetration)"""
+    shield: ShieldRules = field(default_factory=ShieldRules)
+    """the anti-collision shield's zones"""
 
 
 @dataclass(frozen=True)

@@ -6,6 +6,8 @@ Units are in the field names where a file's unit differs from SI (``_deg``, ``_t
 
 from __future__ import annotations
 
+from liftpath.site.model import SHIELD_PRIORITIES
+
 FORMAT = "liftpath-site/1"
 
 _POSITIVE = {"type": "number", "exclusiveMinimum": 0}
@@ -153,6 +155,16 @@ SITE_SCHEMA: dict = {
                     "approach_corridor": _obj(
                         {"radius_m": _NONNEG, "height_m": _NONNEG, "min_clearance_m": _NONNEG},
                         description="the narrow pick-up/set-down exemption",
+                    ),
+                    "shield": _obj(
+                        {
+                            "stop_margin_m": _NONNEG,
+                            "slow_down_m": _NONNEG,
+                            "slow_down_speed": {"type": "number", "minimum": 0, "maximum": 1},
+                            "priority": {"enum": list(SHIELD_PRIORITIES)},
+                            "back_off_steps": {"type": "integer", "minimum": 0},
+                        },
+                        description="the anti-collision shield's zones (docs/shield.md)",
                     ),
                 }
             ),

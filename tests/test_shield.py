@@ -1,0 +1,155 @@
+"""The anti-collision shield: safe states stay safe whatever is commanded, and it earns its keep."""
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from liftpath.env.core import _initial_state, make
+from liftpath.env.types import ShieldMemory
+from liftpath.learn.evaluate import random_policy, run_episodes, summarise
+from liftpath.shield import _back_off, _choose, envelope, shield_command, shielded
+
+
+@pytest.fixture(scope="module")
+def guarded(site):
+    env, params = make(site=site, stage="c3", n_tasks=32, seed=3)
+    return env, shielded(env, site), params
+
+
+@pytest.fixture(scope="module")
+def checks(guarded):
+    """Jitted: a state from draws, whether it is safe, and one shielded step from it."""
+    env, senv, params = guarded
+    tasks = params.tasks
+    brake = jnp.zeros((2, 3))
+
+    @jax.jit
+    def state_at(task, along, offset, speed, loaded):
+        s = _initial_state(params, task)
+        # somewhere on the way start -> pick -> place, nudged: near the site and the other crane
+        legs = jnp.where(
+            along[:, None] < 1.0,
+            tasks.start_q[task] + along[:, None] * (tasks.pick_q[task] - tasks.start_q[task]),
+            tasks.pick_q[task]
+            + (along[:, None] - 1.0) * (tasks.place_q[task] - tasks.pick_q[task]),
+        )
+        q = jnp.clip(legs + offset, params.cranes.q_min, params.cranes.q_max)
+        v = speed * params.cranes.v_max
+        return s.replace(q=q, v=v, loaded=loaded & (along >= 1.0))
+
+    @jax.jit
+    def is_safe(s):
+        clr = senv.clearance(params, s)
+        ok_now = jnp.all(clr.external_ok) & jnp.all(clr.internal_ok)
+        return ok_now & envelope(senv, params, s, brake)[0]
+
+    @jax.jit
+    def shielded_step(s, action):
+        command, s2, _ = shield_command(senv, params, s, action)
+        _, moved, _, _, _, info = env.step_no_reset(s2, command, params)
+        return moved, info["collision"], command
+
+    @jax.jit
+    def plain_step(s, action):
+        return env.step_no_reset(s, action, params)[1]
+
+    return state_at, is_safe, shielded_step, plain_step
+
+
+unit = st.floats(-1.0, 1.0, allow_nan=False, width=32)
+draws = st.tuples(
+    st.integers(0, 31),
+    st.lists(st.floats(0.0, 2.0, width=32), min_size=2, max_size=2),
+    st.lists(unit, min_size=6, max_size=6),
+    st.lists(unit, min_size=6, max_size=6),
+    st.lists(st.booleans(), min_size=2, max_size=2),
+    st.lists(unit, min_size=6, max_size=6),
+)
+
+
+@settings(max_examples=150)
+@given(draws)
+def test_from_any_safe_state_and_any_command_the_shielded_next_state_is_safe(checks, draw):
+    state_at, is_safe, shielded_step, _ = checks
+    task, along, offset, speed, loaded, action = draw
+    offset = np.asarray(offset, np.float32).reshape(2, 3) * np.array([0.3, 4.0, 4.0], np.float32)
+    s = state_at(
+        jnp.int32(task),
+        jnp.asarray(along),
+        jnp.asarray(offset),
+        jnp.asarray(speed).reshape(2, 3),
+        jnp.asarray(loaded),
+    )
+    if not bool(is_safe(s)):
+        return  # the property speaks of safe states only
+    moved, collided, command = shielded_step(s, jnp.asarray(action).reshape(2, 3))
+    assert not bool(collided)
+    assert bool(is_safe(moved))
+    assert bool(jnp.all(jnp.abs(command) <= 1.0))
+
+
+def test_without_the_shield_random_commands_lead_safe_states_out_of_safety(checks):
+    """The property above is not empty: the draws give safe states, and from them unshielded
+    commands often reach states from which no braking keeps the rules."""
+    state_at, is_safe, _, plain_step = checks
+    rng = np.random.default_rng(0)
+    safe, lost = 0, 0
+    for _ in range(200):
+        s = state_at(
+            jnp.int32(rng.integers(32)),
+            jnp.asarray(rng.uniform(0.0, 2.0, 2), jnp.float32),
+            jnp.asarray(rng.uniform(-1, 1, (2, 3)) * [0.3, 4.0, 4.0], jnp.float32),
+            jnp.asarray(rng.uniform(-1, 1, (2, 3)), jnp.float32),
+            jnp.asarray(rng.random(2) < 0.5),
+        )
+        if bool(is_safe(s)):
+            safe += 1
+            action = jnp.sign(jnp.asarray(rng.uniform(-1, 1, (2, 3)), jnp.float32))
+            lost += not bool(is_safe(plain_step(s, action)))
+    assert safe >= 50
+    assert lost > 0
+
+
+def test_random_commands_collide_without_the_shield_and_never_with_it(guarded):
+    env, senv, params = guarded
+    key = jax.random.PRNGKey(7)
+    plain = summarise(params, run_episodes(env, params, random_policy, key, 64))
+    guarded_run = summarise(params, run_episodes(senv, params, random_policy, key, 64))
+    assert plain["collision_rate"] > 0.1
+    assert guarded_run["collision_rate"] == 0.0
+    assert guarded_run["shield_interventions"] > 0
+    assert guarded_run["min_external_clearance_outside_m"] >= 0.6 - 1e-4
+    assert guarded_run["min_internal_clearance_m"] >= 2.0 - 1e-4
+
+
+def test_where_either_crane_could_move_alone_the_one_with_right_of_way_moves(guarded, site):
+    _, senv, params = guarded
+    s = _initial_state(params, jnp.int32(0))
+    either = jnp.array([False, True, True])  # both together unsafe, each alone safe
+    loaded_second = s.replace(loaded=jnp.array([False, True]))
+    assert int(_choose(senv.guard, params, s, either)) == 1  # nobody loaded: crane 1 first
+    assert int(_choose(senv.guard, params, loaded_second, either)) == 2
+    by_id = dataclasses.replace(
+        senv.guard, rules=dataclasses.replace(senv.guard.rules, priority="id")
+    )
+    assert int(_choose(by_id, params, loaded_second, either)) == 1
+    assert int(_choose(senv.guard, params, s, jnp.array([False, False, True]))) == 2
+    assert int(_choose(senv.guard, params, s, jnp.array([False, False, False]))) == 3
+
+
+def test_when_both_cranes_stand_held_the_one_without_right_of_way_backs_off(guarded):
+    _, senv, params = guarded
+    s = _initial_state(params, jnp.int32(0)).replace(loaded=jnp.array([True, False]))
+    mem = ShieldMemory.fresh(2).replace(held=jnp.array([True, True]))
+    asked = jnp.array([[0.5, 0.0, 0.0], [-0.4, 0.2, 0.0]])
+    out = _back_off(senv.guard, params, s, mem, asked, jnp.array([True, True]))
+    assert out.backing.tolist() == [0, senv.guard.rules.back_off_steps]
+    np.testing.assert_allclose(out.retreat[1], -asked[1])
+    moving = s.replace(v=s.v.at[0, 0].set(0.01))
+    still_moving = _back_off(senv.guard, params, moving, mem, asked, jnp.array([True, True]))
+    assert still_moving.backing.tolist() == [0, 0]
