@@ -77,6 +77,9 @@ class CraneTrack:
     action: np.ndarray  # (T, 3) commanded fraction of top speed, slew, trolley, hoist, in [-1, 1]
     loaded: np.ndarray  # (T,) bool, the module hangs from the hook
     events: tuple[Event, ...] = ()
+    shielded: np.ndarray | None = None
+    """(T,) bool: the anti-collision shield changed the command of the step that ended here
+    (``liftpath.shield``); None where no shield guarded the motion"""
 
 
 @dataclass(frozen=True)
@@ -178,6 +181,11 @@ PLAN_SCHEMA: dict = {
                             "commanded fraction of each drive's top speed, in [-1, 1]",
                         ),
                         "loaded": {**_BOOLS, "description": "the module hangs from the hook"},
+                        "shielded": {
+                            **_BOOLS,
+                            "description": "the anti-collision shield changed the command of "
+                            "the step that ended at this time stamp (only where a shield ran)",
+                        },
                         "events": {
                             "type": "array",
                             "items": _object(
@@ -282,6 +290,7 @@ def plan_to_dict(plan: LiftPlan) -> dict:
             "loaded": [bool(x) for x in c.loaded],
             "events": [{"kind": e.kind, "t_s": float(e.t), "module": e.module} for e in c.events],
         }
+        | ({} if c.shielded is None else {"shielded": [bool(x) for x in c.shielded]})
         for c in plan.cranes
     ]
     data: dict[str, Any] = {
@@ -336,8 +345,9 @@ def _check_track(c: dict, k: int) -> None:
             raise LiftpathError(
                 f"{where}.{group}.{name}: {len(c[group][name])} values for {n} time stamps"
             )
-    if len(c["loaded"]) != n:
-        raise LiftpathError(f"{where}.loaded: {len(c['loaded'])} values for {n} time stamps")
+    for name in ("loaded", "shielded"):
+        if name in c and len(c[name]) != n:
+            raise LiftpathError(f"{where}.{name}: {len(c[name])} values for {n} time stamps")
     t = np.asarray(c["t_s"], float)
     if np.any(np.diff(t) <= 0):
         i = int(np.argmax(np.diff(t) <= 0)) + 1
@@ -393,6 +403,7 @@ def plan_from_dict(data: Any) -> LiftPlan:
             ).astype(float),
             loaded=np.asarray(c["loaded"], bool),
             events=tuple(Event(e["kind"], float(e["t_s"]), e["module"]) for e in c["events"]),
+            shielded=np.asarray(c["shielded"], bool) if "shielded" in c else None,
         )
         for c in data["cranes"]
     )

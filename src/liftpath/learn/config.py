@@ -105,6 +105,9 @@ class CurriculumConfig:
     held-out lifts always use the site's"""
     corridor_narrowed_by: float = 0.5
     """fraction of a stage's step budget after which the training corridor is the site's"""
+    shield: bool = False
+    """every command of training, held-out checks and recorded demonstrations through the
+    anti-collision shield (``liftpath.shield``; docs/shield.md)"""
     updates_per_chunk: int = 10
     """PPO updates per jitted call; checks, logs and checkpoints happen between calls"""
     eval_every_steps: int = 1_000_000
@@ -225,6 +228,8 @@ def _validate(c: CurriculumConfig, where: str) -> None:
     bad = [k for k, v in c.reward_changes.items() if not isinstance(v, int | float) or v != v]
     if bad:
         raise LiftpathError(f"{where}: reward_changes: {bad[0]} must be a number")
+    if not isinstance(c.shield, bool):
+        raise LiftpathError(f"{where}: shield must be true or false, not {c.shield!r}")
     if not 0 <= c.mid_lift_starts <= 1:
         raise LiftpathError(f"{where}: mid_lift_starts must be in [0, 1], not {c.mid_lift_starts}")
     if not 0 <= c.corridor_narrowed_by <= 1:

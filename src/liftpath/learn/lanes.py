@@ -25,9 +25,11 @@ import jax.numpy as jnp
 import numpy as np
 
 from liftpath.crane.params import CraneParams, crane_params
-from liftpath.env.core import DualCraneEnv, _resolve_site, make_env
+from liftpath.env.core import DualCraneEnv, _resolve_site
+from liftpath.env.core import make_env as make_site_env
 from liftpath.env.tasks import on_host, random_lift_tasks
 from liftpath.env.types import pack_tasks
+from liftpath.shield import shielded
 from liftpath.site.model import Site
 
 
@@ -125,11 +127,22 @@ def alone(site: Site, k: int) -> Site:
 
 
 def stage_lanes(
-    site: Site | str | None, stage: str, n_tasks: int, seed: int, **env_kwargs: object
+    site: Site | str | None,
+    stage: str,
+    n_tasks: int,
+    seed: int,
+    shield: bool = False,
+    **env_kwargs: object,
 ) -> tuple[Lanes, LaneParams]:
     """The lanes of ``stage`` on ``site``: ``n_tasks`` random lifts, drawn and checked once as
-    for the dual-crane environment, then split by the crane that lifts (see above)."""
+    for the dual-crane environment, then split by the crane that lifts (see above); every
+    command through the anti-collision shield if ``shield`` (``liftpath.shield``)."""
     site = _resolve_site(site)
+
+    def make_env(on: Site, pool: object, **kwargs: object) -> tuple:
+        env, params = make_site_env(on, pool, **kwargs)
+        return (shielded(env, on, float(params.dt)) if shield else env), params
+
     tasks = random_lift_tasks(site, stage, n_tasks, seed)
     cranes = crane_params(site.cranes)
     if stage == "c3" or len(site.cranes) == 1:

@@ -319,7 +319,9 @@ def _advance(
 def track_plan(
     env: DualCraneEnv, params: EnvParams, task: int, plan: object, site: object
 ) -> tuple[dict, bool]:
-    """Drive task ``task`` of the environment along a plan; (rows per step, success)."""
+    """Drive task ``task`` of the environment along a plan; (rows per step, success). Rows:
+    ``obs``, ``action`` (the tracker's), ``working``, ``reward`` and ``shielded`` (the shield,
+    where the environment has one, changed that crane's command)."""
     step = _jitted_step(env)
     state = _initial_state(params, jnp.int32(task))
     obs = params.tasks.start_obs[task]
@@ -342,8 +344,9 @@ def track_plan(
                 action[k] = track_action(clock, q[k], v[k], v_max[k], dt)
         working = active & ~done
         obs2, state, reward, term, trunc, info = step(state, jnp.asarray(action), params)
+        held = info.get("shield_intervened", np.zeros(env.n_cranes, bool))
         rows.append({"obs": np.asarray(obs), "action": action, "working": working,
-                     "reward": np.asarray(reward)})  # fmt: skip
+                     "reward": np.asarray(reward), "shielded": np.asarray(held)})  # fmt: skip
         loaded = np.asarray(state.loaded)
         for k, clock in clocks.items():
             events = (bool(loaded[k]), bool(info["attached"][k]), bool(info["released"][k]))

@@ -39,7 +39,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from liftpath.env.core import DualCraneEnv, make
+from liftpath.env.core import DualCraneEnv, _resolve_site, make
 from liftpath.env.reward import PRESETS, RewardConfig
 from liftpath.errors import LiftpathError
 from liftpath.files import atomic_write
@@ -54,6 +54,7 @@ from liftpath.learn.policy import save_policy
 from liftpath.learn.ppo import PPO, PPOConfig, TrainState
 from liftpath.learn.starts import along_the_way
 from liftpath.learn.tensorboard import SummaryWriter
+from liftpath.shield import shielded
 
 HISTORY_KEYS = ("env_steps", "episodes", "return", "length", "success", "collision")
 EVAL_KEYS = ("env_steps", "success", "collision", "min_external", "min_internal")
@@ -95,11 +96,11 @@ class Curriculum:
 
     def _env(self, stage: str, seed: int, n: int) -> tuple:
         c = self.config
-        return _make_env(c.site, stage, n, seed, c.max_steps, c.reward, _changes(c))
+        return _make_env(c.site, stage, n, seed, c.max_steps, c.reward, _changes(c), c.shield)
 
     def _lanes(self, stage: str, seed: int, n: int) -> tuple:
         c = self.config
-        return _make_lanes(c.site, stage, n, seed, c.max_steps, c.reward, _changes(c))
+        return _make_lanes(c.site, stage, n, seed, c.max_steps, c.reward, _changes(c), c.shield)
 
     def _starts(
         self, lanes: Lanes, params: LaneParams, seed: int, chunk: int, progress: float = 0.0
@@ -520,25 +521,42 @@ def _reward(reward: str, changes: tuple) -> RewardConfig:
 
 @functools.lru_cache(maxsize=16)
 def _make_env(
-    site: str | None, stage: str, n: int, seed: int, max_steps: int, reward: str, changes: tuple
+    site: str | None,
+    stage: str,
+    n: int,
+    seed: int,
+    max_steps: int,
+    reward: str,
+    changes: tuple,
+    shield: bool = False,
 ) -> tuple:
     """Environments are immutable: runs in one process share them."""
-    return make(
-        site=site,
+    the_site = _resolve_site(site)
+    env, params = make(
+        site=the_site,
         stage=stage,
         n_tasks=n,
         seed=seed,
         max_steps=max_steps,
         reward=_reward(reward, changes),
     )
+    return (shielded(env, the_site, float(params.dt)) if shield else env), params
 
 
 @functools.lru_cache(maxsize=16)
 def _make_lanes(
-    site: str | None, stage: str, n: int, seed: int, max_steps: int, reward: str, changes: tuple
+    site: str | None,
+    stage: str,
+    n: int,
+    seed: int,
+    max_steps: int,
+    reward: str,
+    changes: tuple,
+    shield: bool = False,
 ) -> tuple:
     """A stage's training lanes (``liftpath.learn.lanes``), shared by runs in one process."""
-    return stage_lanes(site, stage, n, seed, max_steps=max_steps, reward=_reward(reward, changes))
+    reward_config = _reward(reward, changes)
+    return stage_lanes(site, stage, n, seed, shield, max_steps=max_steps, reward=reward_config)
 
 
 @functools.lru_cache(maxsize=16)

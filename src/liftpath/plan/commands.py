@@ -56,8 +56,12 @@ def run_method(
         raise LiftpathError(f"--method: unknown method {method!r} (one of {', '.join(METHODS)})")
     result = METHODS[method](site, modules, config, options)
     plan = result.plan
+    if options.get("shield") and method != "rl" and result.ok:  # rl rolls out through it
+        from liftpath.plan.guard import guard_plan
+
+        plan = guard_plan(site, modules, plan)
     timeline = clearance_timeline(scene_for_plan(site, plan), plan) if result.ok else None
-    metrics = plan_metrics(site, plan, timeline)
+    metrics = plan.metrics | plan_metrics(site, plan, timeline)
     metrics.update(
         status="planned" if result.ok else "failed",
         reason=result.reason,
@@ -89,6 +93,14 @@ def plan_command(
     policy: Annotated[
         str, typer.Option(help="rl only: a policy folder, 'bundled' or 'scripted'")
     ] = "bundled",
+    shield: Annotated[
+        bool,
+        typer.Option(
+            "--shield",
+            help="rl: roll out through the anti-collision shield; other methods: track the plan "
+            "through it and record where it intervened",
+        ),
+    ] = False,
 ) -> None:
     """Plan lifts with one method and write a liftpath-plan/1 lift plan (exit 1 if a lift fails)."""
     from liftpath.liftplan import save_plan
@@ -98,7 +110,7 @@ def plan_command(
         raise LiftpathError(f"--budget: must be positive, got {budget:g}")
     site = _site(site_file)
     modules = resolve_modules(site, module)
-    options = {}
+    options = {"shield": shield}
     if method == "rl":
         from liftpath.plan.rl import load_policy
 
@@ -112,6 +124,7 @@ def plan_command(
             f"wrote {output}: {label} planned {', '.join(modules)} in "
             f"{m['planning_time_s']:.1f} s; the lift lasts {m['duration_s']:.1f} s; least "
             f"external clearance {m['min_external_clearance_m']:.2f} m (set-down included)"
+            + (f"; the shield changed {m['shield_interventions']} steps" if shield else "")
         )
         return
     typer.echo(f"wrote {output}: {label} could not plan {', '.join(modules)}: {m['reason']}")

@@ -129,11 +129,13 @@ METHODS["joint"] = _classical("joint", None)
 def plan_rl(
     site: Site, modules: tuple[str, ...], config: PlanConfig, options: dict
 ) -> MethodResult:
-    """Roll out ``options["policy"]`` (a callable, or a spec for ``load_policy``)."""
+    """Roll out ``options["policy"]`` (a callable, or a spec for ``load_policy``), through the
+    anti-collision shield if ``options["shield"]``."""
     from liftpath.plan.rl import load_policy, rollout_plan
 
     policy = options.get("policy", "bundled")
     if not callable(policy):
         policy = load_policy(policy, len(site.cranes))
-    plan, ok, reason, spent = rollout_plan(site, modules, policy)  # compilation excluded
+    shield = bool(options.get("shield", False))
+    plan, ok, reason, spent = rollout_plan(site, modules, policy, shield=shield)  # not compiling
     return MethodResult(plan, ok, reason, spent, {}, {"policy": plan.method})

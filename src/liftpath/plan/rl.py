@@ -44,8 +44,14 @@ def _step(env: object, state: object, action: jax.Array, params: object) -> tupl
     return env.step_no_reset(state, action, params)
 
 
-RECORDED = ("q", "action", "loaded", "attached", "released")
+RECORDED = ("q", "action", "loaded", "attached", "released", "shielded")
 """what a rollout keeps of every step's info"""
+
+
+def _recorded(info: dict, n: int) -> dict:
+    """A step's info as the rollout records it; ``shielded``: the shield changed a command."""
+    shielded = info.get("shield_intervened", jnp.zeros((n,), bool))
+    return {k: info[k] for k in RECORDED[:-1]} | {"shielded": shielded}
 
 
 @functools.partial(jax.jit, static_argnums=(0, 1, 2))
@@ -61,8 +67,8 @@ def _rollout(
     """The whole rollout in one jitted loop (``lax.while_loop``, ending with the episode): each
     step's info in buffers of ``max_steps`` rows, the number of steps taken and how it ended."""
     n = state.q.shape[0]
-    shapes = {"q": (n, 3), "action": (n, 3), "loaded": (n,), "attached": (n,), "released": (n,)}
-    kinds = {"loaded": bool, "attached": bool, "released": bool}
+    shapes = {"q": (n, 3), "action": (n, 3)} | {k: (n,) for k in RECORDED[2:]}
+    kinds = dict.fromkeys(RECORDED[2:], bool)
     buffers = {k: jnp.zeros((max_steps, *s), kinds.get(k, jnp.float32)) for k, s in shapes.items()}
 
     def running(carry: tuple) -> jax.Array:
@@ -73,7 +79,8 @@ def _rollout(
         i, state, obs, _, _, buffers = carry
         action = jnp.clip(act(theta, params, state, obs), -1.0, 1.0)
         obs, state, _, terminated, truncated, info = env.step_no_reset(state, action, params)
-        buffers = {k: b.at[i].set(info[k].astype(b.dtype)) for k, b in buffers.items()}
+        seen = _recorded(info, n)
+        buffers = {k: b.at[i].set(seen[k].astype(b.dtype)) for k, b in buffers.items()}
         ended = {"success": info["success"], "collision": info["collision"]}
         return i + 1, state, obs, terminated | truncated, ended, buffers
 
@@ -93,8 +100,8 @@ def _stepwise(
     for _ in range(max_steps):
         action = np.clip(np.asarray(policy(np.asarray(obs)), float), -1, 1)
         obs, state, _, terminated, truncated, info = step(state, jnp.asarray(action), params)
-        for k in RECORDED:
-            steps[k].append(np.asarray(info[k]))
+        for k, value in _recorded(info, state.q.shape[0]).items():
+            steps[k].append(np.asarray(value))
         if bool(terminated) or bool(truncated):
             break
     out = {k: np.stack(v) for k, v in steps.items()}
@@ -255,9 +262,15 @@ def load_policy(spec: str | Path, n_cranes: int) -> Policy:
 
 
 def rollout_plan(
-    site: Site, modules: tuple[str, ...], policy: Policy, dt: float = 0.5, max_steps: int = 1200
+    site: Site,
+    modules: tuple[str, ...],
+    policy: Policy,
+    dt: float = 0.5,
+    max_steps: int = 1200,
+    shield: bool = False,
 ) -> tuple[LiftPlan, bool, str, float]:
-    """Roll ``policy`` out on the lifts of ``modules`` from the cranes' starts.
+    """Roll ``policy`` out on the lifts of ``modules`` from the cranes' starts, every command
+    through the anti-collision shield if ``shield`` (``liftpath.shield``).
 
     Returns the plan, whether every lift succeeded, why not, and the rollout's wall time [s]."""
     from liftpath.env import make
@@ -268,6 +281,10 @@ def rollout_plan(
     if tasks is None:
         tasks = case_study_tasks(lifting, "c1")
     env, params = make(site=lifting, tasks=tasks, dt=dt, max_steps=max_steps)
+    if shield:
+        from liftpath.shield import shielded
+
+        env = shielded(env, lifting, dt)
     obs, state = env.reset(jax.random.PRNGKey(0), params)
     jax_policy = getattr(policy, "jax_policy", None)
     if jax_policy is not None:
@@ -286,6 +303,7 @@ def rollout_plan(
     qs = np.concatenate([q0, record["q"][:steps]])
     a = np.concatenate([np.zeros((1, n, 3)), record["action"][:steps]])
     lo = np.concatenate([np.zeros((1, n), bool), record["loaded"][:steps]])
+    held = np.concatenate([np.zeros((1, n), bool), record["shielded"][:steps]])
     events: dict[int, list[tuple[str, float]]] = {k: [] for k in range(n)}
     for kind, key in (("pick", "attached"), ("release", "released")):
         for i, k in zip(*np.nonzero(record[key][:steps]), strict=True):
@@ -313,7 +331,10 @@ def rollout_plan(
                 action=a[:, k],
                 loaded=lo[:, k],
                 events=tuple(Event(kind, tt, m) for kind, tt in events[k]) if m else (),
+                shielded=held[:, k] if shield else None,
             )
         )
     label = getattr(policy, "label", "rl")
-    return LiftPlan(site=site.name, method=label, dt=dt, cranes=tuple(tracks)), ok, reason, wall
+    metrics = {"shield_interventions": int(np.sum(np.any(held, -1)))} if shield else {}
+    plan = LiftPlan(site=site.name, method=label, dt=dt, cranes=tuple(tracks), metrics=metrics)
+    return plan, ok, reason, wall

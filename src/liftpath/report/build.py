@@ -3,6 +3,7 @@ and ``index.html`` last, so that a folder with an index holds a whole report."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -49,6 +50,25 @@ FIGURES = (
 )
 
 
+SHIELD_CAPTION = (
+    " Cyan bands: the steps at which the anti-collision shield changed the crane's command "
+    "(slowed it, braked it or backed it off)."
+)
+"""added to the captions of the time figures of a plan made with the shield"""
+
+
+def figure_specs(shielded: bool) -> tuple[FigureSpec, ...]:
+    """The figures' specs; a shielded plan's time figures say what their cyan bands are."""
+    if not shielded:
+        return FIGURES
+    return tuple(
+        dataclasses.replace(spec, caption=spec.caption + SHIELD_CAPTION)
+        if spec.file in ("configuration.png", "actions.png")
+        else spec
+        for spec in FIGURES
+    )
+
+
 @dataclass(frozen=True)
 class Report:
     """A rendered report: file name -> bytes, the summary, and the page."""
@@ -74,7 +94,8 @@ def build_report(site: Site, plan: LiftPlan, source: str = "") -> Report:
         "clearance.png": plots.clearance_figure(site, plan, timeline, corridor),
     }
     images = {name: plots.png(fig) for name, fig in figures.items()}
-    page = report_page(summary, [(spec, images[spec.file]) for spec in FIGURES], source)
+    specs = figure_specs(summary.shielded)
+    page = report_page(summary, [(spec, images[spec.file]) for spec in specs], source)
     files = dict(images)
     files["summary.json"] = (json.dumps(summary.to_dict(), indent=2) + "\n").encode()
     files["index.html"] = page.encode()

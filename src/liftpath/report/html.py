@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from html import escape
 
 from liftpath import __version__
-from liftpath.report.metrics import Summary
+from liftpath.report.metrics import CraneSummary, Summary
 
 
 @dataclass(frozen=True)
@@ -68,6 +68,12 @@ def _rows(summary: Summary) -> list[tuple[str, list[tuple[str, str]]]]:
             return "–"
         return f'{value:.3f}<br><span class="where">{escape(where)}</span>'
 
+    def shielded(c: CraneSummary) -> str:
+        if c.shielded_steps is None:
+            return "–"
+        return f"{c.shielded_steps} of {c.steps} steps"
+
+    shield = [row("steps the shield changed the command", shielded)] if summary.shielded else []
     return [
         row("module", lambda c: escape(c.module or "–")),
         row("duration, start to set-down [s]", lambda c: f"{c.duration_s:.1f}"),
@@ -96,6 +102,7 @@ def _rows(summary: Summary) -> list[tuple[str, list[tuple[str, str]]]]:
             f"internal rule ({summary.min_crane_separation_m:g} m), whole plan",
             "internal_violations",
         ),
+        *shield,
     ]
 
 
@@ -130,6 +137,19 @@ def report_page(summary: Summary, figures: list[tuple[FigureSpec, bytes]], sourc
             f"<figcaption>{escape(spec.caption)}</figcaption></figure>"
         )
     source_text = f" · from {escape(source)}" if source else ""
+    shield_text = (
+        ""
+        if summary.shield_interventions is None
+        else f'\n · <span id="shield-interventions">the anti-collision shield changed a command '
+        f"at {summary.shield_interventions} steps</span>"
+    )
+    shield_note = (
+        '\n<p class="note">The anti-collision shield guarded this plan: it changed a crane\'s '
+        "command (slowed it, braked it or backed it off) at the steps counted above, shaded in "
+        "the configuration and action figures.</p>"
+        if summary.shielded
+        else ""
+    )
     return f"""<!DOCTYPE html>
 <html lang="en">
 <head>
@@ -143,7 +163,7 @@ def report_page(summary: Summary, figures: list[tuple[FigureSpec, bytes]], sourc
 <h1>Lift report</h1>
 <p class="meta">{escape(summary.site)}<br>method <b>{escape(summary.method)}</b>{source_text}
  · plan duration {summary.duration_s:.1f} s · {summary.n_stamps} time stamps checked
- · liftpath {escape(__version__)}</p>
+ · liftpath {escape(__version__)}{shield_text}</p>
 <p>{verdict}</p>
 <h2>Summary</h2>
 {summary_table(summary)}
@@ -156,7 +176,7 @@ straight distances between successive time stamps. Control effort sums the squar
 Clearances and rule verdicts come from the clearance engine, recomputed from the plan at every
 time stamp; inside the pick and set-down corridors the load may meet its neighbours (the narrow,
 documented exemption), so the least external clearance of a lift is usually found there. The
-plan's own stored clearance timeline: {escape(summary.stored_timeline)}.</p>
+plan's own stored clearance timeline: {escape(summary.stored_timeline)}.</p>{shield_note}
 {"".join(parts)}
 </main>
 </body>

@@ -19,6 +19,10 @@ Definitions (every one is computed from the plan as written, at its own time sta
   its neighbours) and the least internal clearance of any pair it belongs to, from pick to
   set-down; the **verdicts** say whether each rule holds at every time stamp of the whole plan
   (the set-down corridor exemption applied, as the engine applies it).
+- **shielded steps**: only for a track that carries ``shielded`` flags (a plan made with the
+  anti-collision shield, ``liftpath.shield``): the steps at which the shield changed the crane's
+  command; the plan's own ``metrics["shield_interventions"]`` (steps at which it changed any
+  crane's command) is passed on where the plan has it. Plans without them get neither.
 """
 
 from __future__ import annotations
@@ -125,6 +129,11 @@ class CraneSummary:
     """time stamps of the whole plan at which the 0.6 m rule breaks"""
     internal_violations: int
     """time stamps at which the 2 m rule breaks for a pair this crane belongs to"""
+    shielded_steps: int | None = None
+    """steps at which the anti-collision shield changed the crane's command (None: no shield
+    ran)"""
+    steps: int = 0
+    """control steps of the track (its time stamps less one)"""
 
 
 @dataclass(frozen=True)
@@ -138,6 +147,16 @@ class Summary:
     cranes: tuple[CraneSummary, ...]
     stored_timeline: str
     """what the plan's own clearance timeline says beside the engine's: absent, agrees, ..."""
+    shield_interventions: int | None = None
+    """the plan's ``metrics["shield_interventions"]``: steps at which the shield changed any
+    crane's command (None where the plan does not say)"""
+
+    @property
+    def shielded(self) -> bool:
+        """The plan was made with the anti-collision shield (it says so, or a track does)."""
+        return self.shield_interventions is not None or any(
+            c.shielded_steps is not None for c in self.cranes
+        )
 
     @property
     def passes(self) -> bool:
@@ -145,7 +164,18 @@ class Summary:
         return all(c.external_violations == c.internal_violations == 0 for c in self.cranes)
 
     def to_dict(self) -> dict:
-        return {**asdict(self), "cranes": [asdict(c) for c in self.cranes], "pass": self.passes}
+        """Plain JSON data; the shield's fields only where the plan has them."""
+
+        def crane(c: CraneSummary) -> dict:
+            d = asdict(c)
+            if c.shielded_steps is None:
+                del d["shielded_steps"], d["steps"]
+            return d
+
+        data = {**asdict(self), "cranes": [crane(c) for c in self.cranes], "pass": self.passes}
+        if self.shield_interventions is None:
+            del data["shield_interventions"]
+        return data
 
 
 def path_length(points: np.ndarray) -> float:
@@ -217,6 +247,8 @@ def _crane_summary(
         min_internal_m=min_int,
         external_violations=int(np.sum(~tl.external_ok[k])),
         internal_violations=int(np.sum((~tl.internal_ok[pairs]).any(0))) if pairs else 0,
+        shielded_steps=None if track.shielded is None else int(np.sum(track.shielded)),
+        steps=len(track.t) - 1,
     )
 
 
@@ -262,7 +294,18 @@ def summarize(
         min_crane_separation_m=timeline.min_crane_separation_m,
         cranes=tuple(_crane_summary(site, track, timeline, corridor) for track in plan.cranes),
         stored_timeline=compare_timelines(plan.clearance, timeline),
+        shield_interventions=_shield_interventions(plan),
     )
+
+
+def _shield_interventions(plan: LiftPlan) -> int | None:
+    """The plan's own count of steps the shield changed, where it has a whole number."""
+    value = plan.metrics.get("shield_interventions")
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return None
+    if not math.isfinite(value) or value != int(value):
+        return None
+    return int(value)
 
 
 def corridor_timeline(scene: Scene, plan: LiftPlan, t: np.ndarray) -> np.ndarray:

@@ -7,7 +7,9 @@
   clearance against the 2 m rule, over time
 
 Every crane has one colour in every figure (the viewer's); pick and set-down events are vertical
-lines, pick dashed and set-down dash-dotted. ``png`` turns a figure into PNG bytes.
+lines, pick dashed and set-down dash-dotted. Where a plan was made with the anti-collision shield
+(its tracks carry ``shielded`` flags), cyan bands in the configuration and action figures mark the
+steps at which the shield changed the crane's command. ``png`` turns a figure into PNG bytes.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ import math
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
-from matplotlib.patches import Circle, Polygon
+from matplotlib.patches import Circle, Patch, Polygon
 from matplotlib.ticker import FuncFormatter, NullFormatter
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
@@ -40,6 +42,9 @@ EVENT_STYLE = {"pick": "--", "release": "-."}
 EVENT_LABEL = {"pick": "pick", "release": "set-down"}
 RULE_COLOUR = "#c62828"
 CORRIDOR_COLOUR = "#c8e6c9"
+SHIELD_COLOUR = "#b2ebf2"
+"""the bands of shield interventions: a light tint of the viewer's shield cyan (#00acc1)"""
+SHIELD_LABEL = "shield intervened"
 DPI = 110
 
 
@@ -80,6 +85,25 @@ def _event_legend(colour: str = "#37474f") -> list[Line2D]:
         Line2D([], [], color=colour, ls=EVENT_STYLE[k], lw=1.1, label=EVENT_LABEL[k])
         for k in EVENT_STYLE
     ]
+
+
+def shield_steps(track: CraneTrack) -> np.ndarray:
+    """(T,) true at the stamps that start a step whose command the shield changed (the plan flags
+    the stamp that ends it); all false where no shield ran."""
+    if track.shielded is None:
+        return np.zeros(len(track.t), bool)
+    return np.r_[np.asarray(track.shielded, bool)[1:], False]
+
+
+def _shield_bands(ax: object, track: CraneTrack) -> None:
+    """Shade the steps at which the shield changed the crane's command."""
+    _shade(ax, track.t, shield_steps(track), SHIELD_COLOUR, SHIELD_LABEL)
+
+
+def _time_legend(track: CraneTrack) -> list[Line2D | Patch]:
+    """The events, and the shield's bands where the track has any."""
+    shield = [Patch(color=SHIELD_COLOUR, label=SHIELD_LABEL)] if shield_steps(track).any() else []
+    return [*_event_legend(), *shield]
 
 
 # FIGURE 11: LIFTING PATHS
@@ -270,7 +294,7 @@ def _time_grid(plan: LiftPlan, title: str, rows: int = 3) -> tuple[Figure, np.nd
 
 def configuration_figure(site: Site, plan: LiftPlan) -> Figure:
     """Slew [°], trolley radius [m] and hook depth [m] over time, one column per crane, with the
-    pick and set-down marked."""
+    pick and set-down marked and the steps the shield changed shaded."""
     fig, axes = _time_grid(plan, "Configuration of each crane over time")
     for col, track in enumerate(plan.cranes):
         colour = crane_colour(site, track.crane)
@@ -278,6 +302,7 @@ def configuration_figure(site: Site, plan: LiftPlan) -> Figure:
         values = (slew, track.q[:, 1], track.q[:, 2])
         for row, (label, axis) in enumerate(_Q_ROWS):
             ax = axes[row, col]
+            _shield_bands(ax, track)
             ax.plot(track.t, values[axis], color=colour, lw=1.8)
             _events(ax, track, label=row == 0)
             ax.set_ylabel(label)
@@ -286,7 +311,7 @@ def configuration_figure(site: Site, plan: LiftPlan) -> Figure:
         axes[2, col].set_ylabel("hook depth h [m]\n(below jib, down)")
         axes[0, col].set_title(_title(track), color=colour, weight="bold")
         axes[-1, col].set_xlabel("time [s]")
-        axes[0, col].legend(handles=_event_legend(), loc="lower right", fontsize=8)
+        axes[0, col].legend(handles=_time_legend(track), loc="lower right", fontsize=8)
     return fig
 
 
@@ -295,12 +320,13 @@ def configuration_figure(site: Site, plan: LiftPlan) -> Figure:
 
 def actions_figure(site: Site, plan: LiftPlan) -> Figure:
     """The commands A_J (slew), A_T (trolley), A_H (hoist) in [-1, 1] over time, one column per
-    crane; each is held over its time step."""
+    crane; each is held over its time step, shaded where the shield changed it."""
     fig, axes = _time_grid(plan, "Action outputs of each crane over time (fraction of top speed)")
     for col, track in enumerate(plan.cranes):
         colour = crane_colour(site, track.crane)
         for row, (label, axis) in enumerate(_A_ROWS):
             ax = axes[row, col]
+            _shield_bands(ax, track)
             ax.axhline(0, color="#9e9e9e", lw=0.6)
             ax.step(track.t, track.action[:, axis], where="post", color=colour, lw=1.5)
             _events(ax, track, label=row == 0)
@@ -310,7 +336,7 @@ def actions_figure(site: Site, plan: LiftPlan) -> Figure:
             ax.grid(True, lw=0.3, alpha=0.6)
         axes[0, col].set_title(_title(track), color=colour, weight="bold")
         axes[-1, col].set_xlabel("time [s]")
-        axes[0, col].legend(handles=_event_legend(), loc="lower right", fontsize=8)
+        axes[0, col].legend(handles=_time_legend(track), loc="lower right", fontsize=8)
     return fig
 
 

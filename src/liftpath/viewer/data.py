@@ -87,7 +87,11 @@ def site_view(site: Site, plan: LiftPlan) -> dict:
 
 def viewer_data(site: Site, plan: LiftPlan, source: str = "") -> dict[str, Any]:
     """Everything the page embeds: the site, the plan (less any clearance timeline it stores) and
-    the clearance timeline, always recomputed from the plan by the clearance engine."""
+    the clearance timeline, always recomputed from the plan by the clearance engine.
+
+    The plan keeps each crane's ``shielded`` flags where it has them (a plan made with the
+    anti-collision shield): the page marks the crane and the timeline where the shield changed
+    a command."""
     check_plan_fits_site(site, plan)
     timeline = clearance_timeline(scene_for_plan(site, plan), plan)
     return {

@@ -81,6 +81,7 @@ export function trackFromFile(entry) {
     hook: entry.q.hook_m,
     loaded: entry.loaded,
     events: entry.events,
+    shielded: entry.shielded || null,
   };
 }
 
@@ -109,4 +110,12 @@ export function sampleTrack(track, t) {
     q: [wrapAngle(lerp(track.slew)), lerp(track.trolley), lerp(track.hook)],
     loaded: track.loaded[i],
   };
+}
+
+// Whether the anti-collision shield changed the command of the step under way at time t (the plan
+// flags the stamp that ends a step); false where no shield ran and outside the track.
+export function shieldedAt(track, t) {
+  if (!track.shielded || t < track.t[0]) return false;
+  const i = stampAt(track.t, t);
+  return i + 1 < track.t.length && track.shielded[i + 1];
 }

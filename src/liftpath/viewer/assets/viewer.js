@@ -7,6 +7,7 @@ import {
   craneBoxes,
   hookPoint,
   sampleTrack,
+  shieldedAt,
   stampAt,
   trackFromFile,
 } from "liftpath/cranes.js";
@@ -27,6 +28,9 @@ const KIND_COLOURS = {
 const OTHER_KIND = "#bdbdbd";
 const PART_COLOURS = { trolley: "#37474f", rope: "#202427", hook: "#455a64", load: "#fff1c1" };
 const LOAD = PART_NAMES.indexOf("load");
+// the anti-collision shield: the parts tinted while it changes the crane's command
+const SHIELD_COLOUR = "#00acc1";
+const SHIELD_PARTS = ["jib", "counter_jib", "trolley"].map((name) => PART_NAMES.indexOf(name));
 const esc = (text) =>
   String(text).replace(/[&<>"']/g, (ch) => `&#${ch.charCodeAt(0)};`);
 
@@ -52,6 +56,7 @@ const t1 = Math.max(...times);
 const events = cranes.flatMap((c) =>
   c.track ? c.track.events.map((e) => ({ ...e, crane: c })) : [],
 );
+const shielded = cranes.filter((c) => c.track && c.track.shielded);
 
 function craneState(c, t) {
   if (!c.track) return { q: c.site.start, loaded: false };
@@ -207,6 +212,7 @@ for (const c of cranes) {
 
 // CRANES: one unit box per part, scaled and placed every frame
 const unitBox = new THREE.BoxGeometry(1, 1, 1);
+const shieldMaterial = new THREE.MeshLambertMaterial({ color: SHIELD_COLOUR });
 for (const c of cranes) {
   const steel = new THREE.MeshLambertMaterial({ color: c.colour });
   c.parts = PART_NAMES.map((name) => {
@@ -220,6 +226,8 @@ for (const c of cranes) {
     scene.add(mesh);
     return mesh;
   });
+  c.materials = c.parts.map((mesh) => mesh.material);
+  c.shielding = false;
   c.label = label(c.site.id, c.colour);
   const top = c.site.jib_z + c.site.geometry.jib_depth + 5;
   c.label.position.set(c.site.base[0], c.site.base[1], top);
@@ -310,9 +318,17 @@ for (const c of cranes) {
   const div = document.createElement("div");
   div.className = "crane";
   div.dataset.crane = c.site.id;
+  const flags = c.track ? c.track.shielded : null;
+  let badge = "";
+  if (flags) {
+    const changed = flags.filter(Boolean).length;
+    const title = `the shield changes the command now (${changed} of ${flags.length - 1} steps)`;
+    badge = `<span class="badge" data-f="shield" hidden style="background:${SHIELD_COLOUR}"
+      title="${esc(title)}">shield</span>`;
+  }
   div.innerHTML = `
     <h2><span class="swatch" style="background:${c.colour}"></span>${esc(c.site.id)}
-      <span class="note" data-f="module"></span></h2>
+      <span class="note" data-f="module"></span>${badge}</h2>
     <div class="row"><span class="k">q</span><span data-f="q"></span></div>
     <div class="row"><span class="k">external</span>
       <span><span class="value" data-f="external"></span>
@@ -349,6 +365,8 @@ function updatePanel(t, states) {
     const deg = (q[0] * 180) / Math.PI;
     const module = c.lift ? `module ${c.lift.module}${loaded ? " · loaded" : ""}` : "no lift";
     setField(c.panel, "module", module);
+    const badge = c.panel.querySelector('[data-f="shield"]');
+    if (badge) badge.hidden = !c.shielding;
     setField(
       c.panel,
       "q",
@@ -375,6 +393,7 @@ function updatePanel(t, states) {
   const kinds = [...new Set(site.obstacles.map((o) => o.kind))];
   rows.push(...kinds.map((k) => [KIND_COLOURS[k] || OTHER_KIND, k.replace("_", " ")]));
   rows.push([PART_COLOURS.load, "module being lifted"]);
+  if (shielded.length) rows.push([SHIELD_COLOUR, "shield intervenes (jib, trolley)"]);
   legend.innerHTML = rows
     .map(([colour, text]) => `<div><span class="swatch" style="background:${colour}"></span>${esc(text)}</div>`,
     )
@@ -397,7 +416,14 @@ for (const e of events) {
   eventBox.appendChild(mark);
 }
 
+const shieldStrip = document.getElementById("shield-strip");
+if (shielded.length) {
+  shieldStrip.hidden = false;
+  document.getElementById("track").classList.add("shielded");
+}
+
 function drawStrip() {
+  if (shielded.length) drawShieldStrip();
   const strip = document.getElementById("strip");
   const w = Math.max(1, Math.round(strip.getBoundingClientRect().width));
   strip.width = w;
@@ -412,6 +438,24 @@ function drawStrip() {
     if (!broken) continue;
     const x = ((clearance.t_s[i] - t0) / (t1 - t0 || 1)) * w;
     ctx.fillRect(Math.floor(x) - 1, 0, 3, strip.height);
+  }
+}
+
+// the steps at which the shield changed a crane's command (each flag ends its step)
+function drawShieldStrip() {
+  const w = Math.max(1, Math.round(shieldStrip.getBoundingClientRect().width));
+  shieldStrip.width = w;
+  const ctx = shieldStrip.getContext("2d");
+  ctx.clearRect(0, 0, w, shieldStrip.height);
+  ctx.fillStyle = SHIELD_COLOUR;
+  const x = (t) => ((t - t0) / (t1 - t0 || 1)) * w;
+  for (const c of shielded) {
+    const { t, shielded: flags } = c.track;
+    for (let i = 1; i < t.length; i++) {
+      if (!flags[i]) continue;
+      const a = Math.floor(x(t[i - 1]));
+      ctx.fillRect(a, 0, Math.max(2, Math.ceil(x(t[i])) - a), shieldStrip.height);
+    }
   }
 }
 
@@ -438,6 +482,10 @@ function placeParts(t) {
       mesh.rotation.z = yaw;
       mesh.visible = p !== LOAD || (states[c.k].loaded && hz > 0);
     });
+    c.shielding = c.track ? shieldedAt(c.track, t) : false;
+    for (const p of SHIELD_PARTS) {
+      c.parts[p].material = c.shielding ? shieldMaterial : c.materials[p];
+    }
     if (c.moduleMesh) {
       const pick = eventTime(c, "pick");
       const release = eventTime(c, "release");
@@ -533,6 +581,8 @@ window.liftpath = {
       m.rotation.z,
     ]),
   loadVisible: (k) => cranes[k].parts[LOAD].visible,
+  shielding: (k) => cranes[k].shielding,
+  tinted: (k) => SHIELD_PARTS.every((p) => cranes[k].parts[p].material === shieldMaterial),
   panelText: () => document.getElementById("panel").innerText,
   gl: () => {
     const gl = renderer.getContext();
