@@ -23,6 +23,8 @@ from liftpath.liftplan import (
     scene_for_plan,
     scripted_plan,
 )
+from liftpath.report import build_report
+from liftpath.report.html import summary_table
 from liftpath.report.metrics import (
     G,
     _lower_bound_time,
@@ -30,6 +32,7 @@ from liftpath.report.metrics import (
     lift_configurations,
     summarize,
 )
+from liftpath.report.plots import SHIELD_COLOUR, SHIELD_LABEL, actions_figure, configuration_figure
 
 PNGS = ("paths.png", "configuration.png", "actions.png", "clearance.png")
 
@@ -136,6 +139,103 @@ def test_a_failure_while_rendering_leaves_no_report_folder(monkeypatch, plan_fil
     with pytest.raises(RuntimeError, match="drawing failed"):
         main()
     assert not out.exists()
+
+
+def test_a_plan_without_a_shield_gets_no_shield_rows_or_bands(report_dir, site, plan):
+    page = (report_dir / "index.html").read_text()
+    assert "shield" not in page.lower()
+    summary = json.loads((report_dir / "summary.json").read_text())
+    assert "shield_interventions" not in summary
+    assert all("shielded_steps" not in c and "steps" not in c for c in summary["cranes"])
+    fig = configuration_figure(site, plan)
+    assert not [p for ax in fig.axes for p in ax.patches if p.get_label() == SHIELD_LABEL]
+
+
+# A PLAN MADE WITH THE SHIELD
+
+SHIELDED_STAMPS = (slice(40, 60), slice(100, 104))
+"""TC1's flagged stamps: 24 steps, the first ending at 20 s (stamp 40) and starting at 19.5 s"""
+
+
+@pytest.fixture(scope="module")
+def shielded_plan(plan):
+    tc1, tc2 = plan.cranes
+    flags = np.zeros(len(tc1.t), bool)
+    for span in SHIELDED_STAMPS:
+        flags[span] = True
+    return dataclasses.replace(
+        plan,
+        cranes=(
+            dataclasses.replace(tc1, shielded=flags),
+            dataclasses.replace(tc2, shielded=np.zeros(len(tc2.t), bool)),
+        ),
+        metrics={**plan.metrics, "shield_interventions": 24},
+    )
+
+
+@pytest.fixture(scope="module")
+def shielded_report(site, shielded_plan):
+    return build_report(site, shielded_plan)
+
+
+def test_the_report_of_a_shielded_plan_counts_the_steps_the_shield_changed(shielded_report):
+    page = shielded_report.files["index.html"].decode()
+    row = re.search(r"<tr><td>steps the shield changed the command</td>(.*?)</tr>", page)
+    assert row is not None
+    assert re.findall(r"<td>(.*?)</td>", row.group(1)) == ["24 of 539 steps", "0 of 539 steps"]
+    assert "the anti-collision shield changed a command at 24 steps" in page
+    assert page.count("Cyan bands: the steps at which the anti-collision shield") == 2
+    summary = json.loads(shielded_report.files["summary.json"])
+    assert summary["shield_interventions"] == 24
+    assert [(c["shielded_steps"], c["steps"]) for c in summary["cranes"]] == [(24, 539), (0, 539)]
+
+
+def _shield_bands(fig, col):
+    """The (start, end) times of the shield's bands in every panel of a crane's column."""
+    from matplotlib.colors import to_rgba
+
+    axes = np.array(fig.axes).reshape(3, -1)[:, col]
+    spans = []
+    for ax in axes:
+        bands = [p for p in ax.patches if p.get_facecolor() == to_rgba(SHIELD_COLOUR)]
+        spans.append(sorted((b.get_bbox().x0, b.get_bbox().x1) for b in bands))
+    return spans
+
+
+@pytest.mark.parametrize("figure", [configuration_figure, actions_figure])
+def test_the_time_figures_shade_the_steps_the_shield_changed(site, shielded_plan, figure):
+    fig = figure(site, shielded_plan)
+    t = shielded_plan.cranes[0].t
+    # each flag ends its step: stamps 40-59 flag the steps from t[39] to t[59]
+    expected = [t[s.start - 1] for s in SHIELDED_STAMPS], [t[s.stop - 1] for s in SHIELDED_STAMPS]
+    for spans in _shield_bands(fig, 0):
+        assert len(spans) == len(SHIELDED_STAMPS)
+        starts, ends = zip(*spans, strict=True)
+        assert starts == pytest.approx(expected[0]) and ends == pytest.approx(expected[1])
+    assert _shield_bands(fig, 1) == [[], [], []]  # TC2: the shield never changed its command
+    legend = [text.get_text() for text in fig.axes[0].get_legend().get_texts()]
+    assert SHIELD_LABEL in legend
+    assert SHIELD_LABEL not in [x.get_text() for x in fig.axes[1].get_legend().get_texts()]
+
+
+def test_the_summary_counts_a_cranes_shielded_steps_and_the_plans_interventions(site, small):
+    plan, timeline, _ = small
+    track = dataclasses.replace(plan.cranes[0], shielded=np.array([False, True, False, True, True]))
+    for metrics, expected in (({"shield_interventions": 3}, 3), ({}, None), ({"x": 1}, None)):
+        shielded = dataclasses.replace(plan, cranes=(track,), metrics=metrics)
+        summary = summarize(site, shielded, timeline)
+        assert summary.cranes[0].shielded_steps == 3 and summary.cranes[0].steps == 4
+        assert summary.shield_interventions == expected and summary.shielded
+        assert "<td>3 of 4 steps</td>" in summary_table(summary)
+    odd = dataclasses.replace(plan, metrics={"shield_interventions": float("nan")})
+    assert summarize(site, odd, timeline).shield_interventions is None
+    plain = summarize(site, plan, timeline)
+    assert plain.cranes[0].shielded_steps is None and not plain.shielded
+    assert "shield" not in summary_table(plain)
+    only_metric = summarize(
+        site, dataclasses.replace(plan, metrics={"shield_interventions": 0}), timeline
+    )
+    assert only_metric.shielded and "<td>–</td></tr>" in summary_table(only_metric)
 
 
 # BAD INPUT

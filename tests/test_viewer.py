@@ -91,6 +91,45 @@ def test_the_exported_page_embeds_the_plan_and_its_recomputed_clearances(site, p
     assert {lift["module"] for lift in data["site"]["lifts"]} == {"9578", "30330"}
 
 
+SHIELDED_STAMPS = slice(40, 60)
+"""TC1's flagged stamps: the shield changed its command from 19.5 s (t[39]) to 29.5 s (t[59])"""
+
+
+@pytest.fixture(scope="module")
+def shielded_plan(plan):
+    tc1, tc2 = plan.cranes
+    flags = np.zeros(len(tc1.t), bool)
+    flags[SHIELDED_STAMPS] = True
+    return dataclasses.replace(
+        plan,
+        cranes=(
+            dataclasses.replace(tc1, shielded=flags),
+            dataclasses.replace(tc2, shielded=np.zeros(len(tc2.t), bool)),
+        ),
+        metrics={**plan.metrics, "shield_interventions": int(flags.sum())},
+    )
+
+
+@pytest.fixture(scope="module")
+def shielded_page_file(site, shielded_plan, tmp_path_factory):
+    path = tmp_path_factory.mktemp("viewer") / "shielded.html"
+    atomic_write(path, export_page(site, shielded_plan, "guarded plan"))
+    return path
+
+
+def test_the_exported_page_carries_each_cranes_shield_flags(shielded_plan, shielded_page_file):
+    data = embedded_data(shielded_page_file.read_text())
+    tc1, tc2 = data["plan"]["cranes"]
+    assert tc1["shielded"] == shielded_plan.cranes[0].shielded.tolist()
+    assert sum(tc1["shielded"]) == 20 and tc2["shielded"] == [False] * len(tc2["t_s"])
+    assert data["plan"]["metrics"]["shield_interventions"] == 20
+
+
+def test_a_plan_without_a_shield_carries_no_shield_flags(page_file):
+    data = embedded_data(page_file.read_text())
+    assert all("shielded" not in c for c in data["plan"]["cranes"])
+
+
 def test_the_exported_page_is_self_contained_and_loads_nothing_over_the_network(page_file):
     text = page_file.read_text()
     assert not re.search(r"<script[^>]+\bsrc\s*=", text), "external script"
@@ -396,3 +435,50 @@ def test_playing_advances_the_time_and_stops_at_the_end(browser, page_file):
     page.wait_for_function("!window.liftpath.playing()", timeout=10_000)
     assert page.evaluate("window.liftpath.time()") == page.evaluate("window.liftpath.t1")
     page.close()
+
+
+SHIELD_STRIP = """() => {
+  const strip = document.getElementById('shield-strip');
+  const px = strip.getContext('2d').getImageData(0, 0, strip.width, strip.height).data;
+  const cols = [];
+  for (let x = 0; x < strip.width; x++) {
+    const i = 4 * (strip.width + x);  // the second row
+    if (px[i + 3] > 0 && px[i] < 40 && px[i + 1] > 140 && px[i + 2] > 160) cols.push(x);
+  }
+  return {width: strip.width, cols, visible: strip.checkVisibility()};
+}"""
+
+
+def test_the_crane_the_shield_holds_turns_cyan_with_a_badge_and_the_timeline_marks_it(
+    browser, shielded_page_file, page_file, shielded_plan
+):
+    page, _ = open_viewer(browser, shielded_page_file)
+    badges = [page.locator(f'[data-crane="{c}"] [data-f="shield"]') for c in ("TC1", "TC2")]
+    page.evaluate("window.liftpath.setTime(25)")  # within TC1's shielded steps
+    assert page.evaluate("[0, 1].map(k => window.liftpath.shielding(k))") == [True, False]
+    assert page.evaluate("[0, 1].map(k => window.liftpath.tinted(k))") == [True, False]
+    assert badges[0].is_visible() and not badges[1].is_visible()
+    assert "shield" in page.evaluate("window.liftpath.panelText()")
+    assert "shield intervenes" in page.locator("#legend").inner_text()
+    # each flag ends its step: the first flagged step runs from 19.5 s to 20 s, the last to 29.5 s
+    at = "(ts) => ts.map(t => (window.liftpath.setTime(t), window.liftpath.shielding(0)))"
+    assert page.evaluate(at, [19.4, 19.6, 29.4, 29.6]) == [False, True, True, False]
+    page.evaluate("window.liftpath.setTime(100)")
+    assert page.evaluate("[0, 1].map(k => window.liftpath.tinted(k))") == [False, False]
+    assert not badges[0].is_visible()
+    assert "shield" not in page.evaluate("window.liftpath.panelText()")
+    strip = page.evaluate(SHIELD_STRIP)
+    t0, t1 = page.evaluate("[window.liftpath.t0, window.liftpath.t1]")
+    t = shielded_plan.cranes[0].t
+    start, end = ((t[i] - t0) / (t1 - t0) * strip["width"] for i in (39, 59))
+    assert strip["visible"] and strip["cols"]
+    assert min(strip["cols"]) == pytest.approx(start, abs=2)
+    assert max(strip["cols"]) == pytest.approx(end, abs=2)
+    page.close()
+    plain, _ = open_viewer(browser, page_file)  # without the flags: no badge, strip or tint
+    assert plain.locator('[data-f="shield"]').count() == 0
+    assert not plain.evaluate(SHIELD_STRIP)["visible"]
+    plain.evaluate("window.liftpath.setTime(25)")
+    assert plain.evaluate("[0, 1].map(k => window.liftpath.tinted(k))") == [False, False]
+    assert "shield" not in plain.locator("#legend").inner_text()
+    plain.close()

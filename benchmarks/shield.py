@@ -1,0 +1,86 @@
+"""The anti-collision shield: what it prevents, what it costs a policy, what it costs in speed.
+
+Three measurements on the case study, stage C3 (both cranes moving), through the code path of
+``liftpath evaluate`` (``liftpath.learn.evaluate``) and of the environment benchmark:
+
+- uniform random commands, 10,000 episodes, without and with the shield: episodes that breach a
+  clearance rule (the shield must leave none), least clearances, steps it changed;
+- the bundled policy, 1,000 held-out episodes, without and with it: success, collisions, lift time;
+- dual-crane steps per second of the environment without and with it (random actions, 4,096
+  environments, a jitted scan), and their ratio.
+
+Run: python benchmarks/shield.py [--quick]
+"""
+
+from __future__ import annotations
+
+import sys
+
+import jax
+
+import liftpath.env as lenv
+from env_throughput import steps_per_second
+from liftpath.env.core import _resolve_site
+from liftpath.learn.evaluate import network_policy, random_policy, run_episodes, summarise
+from liftpath.learn.policy import load_policy
+from liftpath.shield import shielded
+from record import record
+
+
+def episodes(env, params, policy, theta, n: int) -> dict:
+    return summarise(params, run_episodes(env, params, policy, theta, n))
+
+
+def row(name: str, shield: bool, m: dict) -> str:
+    def num(x: float | None) -> str:
+        return "-" if x is None else f"{x:.2f}"
+
+    breached = round(m["collision_rate"] * m["episodes"])
+    return (
+        f"| {name} | {'yes' if shield else 'no'} | {m['episodes']:,} | {m['success_rate']:.1%} | "
+        f"{breached:,} ({m['collision_rate']:.1%}) | {num(m['min_external_clearance_outside_m'])} "
+        f"| {num(m['min_internal_clearance_m'])} | {num(m['mean_lift_time_s'])} | "
+        f"{m['shield_interventions']:,} of {m['steps']:,} |"
+    )
+
+
+def main() -> None:
+    quick = "--quick" in sys.argv
+    n_random, n_policy = (512, 256) if quick else (10_000, 1_000)
+    site = _resolve_site(None)
+    lines = [
+        "| commands | shield | episodes | success | episodes breaching a rule | least external "
+        "clearance outside the corridors [m] | least internal clearance [m] | mean lift time "
+        "[s] | steps the shield changed |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    env, params = lenv.make(site=site, stage="c3", n_tasks=n_random, seed=11)
+    guarded = shielded(env, site)
+    key = jax.random.PRNGKey(0)
+    for shield, e in ((False, env), (True, guarded)):
+        m = episodes(e, params, random_policy, key, n_random)
+        lines.append(row("uniform random", shield, m))
+        print(lines[-1], flush=True)
+    env, params = lenv.make(site=site, stage="c3", n_tasks=n_policy, seed=1)
+    nets, stats, _ = load_policy("bundled")
+    for shield, e in ((False, env), (True, shielded(env, site))):
+        m = episodes(e, params, network_policy, (nets, stats), n_policy)
+        lines.append(row("bundled (residual on the scripted operator)", shield, m))
+        print(lines[-1], flush=True)
+    env, params = lenv.make(site=site, stage="c3", n_tasks=256, seed=0)
+    plain = steps_per_second(env, params, 4096, 1)
+    guarded_rate = steps_per_second(shielded(env, site), params, 4096, 1)
+    lines += [
+        "",
+        f"Throughput, stage C3, 4,096 environments, random actions: {plain:,.0f} dual-crane "
+        f"steps/s without the shield, {guarded_rate:,.0f} with it "
+        f"({guarded_rate / plain:.1%} of the environment's own). The shield predicts "
+        f"{guarded.guard.horizon} control steps of three joint envelopes for every step.",
+    ]
+    print("\n".join(lines[-2:]))
+    if not quick:
+        record("Anti-collision shield", lines)
+
+
+if __name__ == "__main__":
+    main()
