@@ -321,3 +321,20 @@ def test_training_corridors_narrow_to_the_sites_as_the_budget_is_spent(tmp_path)
     assert radius(0.0) == pytest.approx([1.5] * len(pools.lanes))
     assert radius(0.25) == pytest.approx([0.5 * (1.5 + site)] * len(pools.lanes))
     assert radius(0.5) == radius(0.9) == pytest.approx([site] * len(pools.lanes))
+
+
+def test_the_learning_rate_falls_between_the_env_steps_the_config_names():
+    cfg = PPOConfig(
+        num_envs=64, num_steps=16, update_epochs=2, num_minibatches=4, lr=1e-3,
+        lr_final=1e-4, lr_falls_from=10_240, lr_falls_to=20_480,
+    )  # fmt: skip
+    env, _ = lenv.make(stage="c3", n_tasks=4, seed=0)
+    schedule = PPO(cfg, env)._learning_rate()
+    per_update = cfg.update_epochs * cfg.num_minibatches  # gradient steps per 1,024 env steps
+    at = {
+        steps: float(schedule(steps // 1024 * per_update)) for steps in (0, 10_240, 15_360, 30_720)
+    }
+    assert at[0] == pytest.approx(1e-3) and at[10_240] == pytest.approx(1e-3)
+    assert at[15_360] == pytest.approx(5.5e-4)
+    assert at[30_720] == pytest.approx(1e-4)
+    assert PPO(dataclasses.replace(cfg, lr_final=None), env)._learning_rate() == 1e-3

@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from conftest import run_cli
 from liftpath.env.core import _initial_state, make
 from liftpath.env.types import ShieldMemory
 from liftpath.learn.evaluate import random_policy, run_episodes, summarise
@@ -153,3 +154,62 @@ def test_when_both_cranes_stand_held_the_one_without_right_of_way_backs_off(guar
     moving = s.replace(v=s.v.at[0, 0].set(0.01))
     still_moving = _back_off(senv.guard, params, moving, mem, asked, jnp.array([True, True]))
     assert still_moving.backing.tolist() == [0, 0]
+
+
+def test_evaluate_random_with_the_shield_reports_its_interventions(monkeypatch, capsys):
+    import json
+
+    args = ["evaluate", "--policy", "random", "--stage", "c3", "--episodes", "16", "--json"]
+    code, out, _ = run_cli(monkeypatch, capsys, *args, "--shield")
+    assert code == 0
+    result = json.loads(out)
+    assert result["shield"] is True and result["policy"] == "random"
+    assert result["collision_rate"] == 0.0
+    assert 0 < result["shield_interventions"] <= result["steps"]
+
+
+def test_plan_rl_with_the_shield_records_where_it_intervened(monkeypatch, capsys, tmp_path):
+    from liftpath.liftplan import load_plan
+
+    path = tmp_path / "plan.json"
+    args = ["plan", "--method", "rl", "--policy", "scripted", "--shield", "-o", str(path)]
+    code, out, _ = run_cli(monkeypatch, capsys, *args)
+    assert code == 0, out
+    plan = load_plan(path)
+    flags = [track.shielded for track in plan.cranes]
+    assert all(
+        f is not None and len(f) == len(t.t) for f, t in zip(flags, plan.cranes, strict=True)
+    )
+    steps = np.any(np.stack(flags), 0)
+    assert plan.metrics["shield_interventions"] == int(np.sum(steps)) > 0
+    assert plan.metrics["rules_ok"]
+
+
+def test_a_training_config_takes_the_shield_as_true_or_false(tmp_path):
+    from liftpath.errors import LiftpathError
+    from liftpath.learn.config import load_config
+
+    path = tmp_path / "c.yaml"
+    path.write_text("shield: true\n")
+    assert load_config(path).shield is True
+    path.write_text("shield: 3\n")
+    with pytest.raises(LiftpathError, match="shield must be true or false"):
+        load_config(path)
+
+
+def test_site_files_carry_the_shield_zones_and_refuse_bad_ones(site, tmp_path):
+    import yaml
+
+    from liftpath.errors import SiteError
+    from liftpath.site.io import load_site, site_to_dict
+
+    data = site_to_dict(site)
+    data["rules"]["shield"] |= {"stop_margin_m": 0.2, "priority": "lower"}
+    path = tmp_path / "site.yaml"
+    path.write_text(yaml.safe_dump(data))
+    rules = load_site(path).rules.shield
+    assert (rules.stop_margin_m, rules.priority, rules.slow_down_m) == (0.2, "lower", 2.0)
+    data["rules"]["shield"]["priority"] = "sideways"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(SiteError, match="priority"):
+        load_site(path)
