@@ -323,6 +323,22 @@ def test_training_corridors_narrow_to_the_sites_as_the_budget_is_spent(tmp_path)
     assert radius(0.5) == radius(0.9) == pytest.approx([site] * len(pools.lanes))
 
 
+def test_the_training_release_tolerance_narrows_to_the_cranes_own(tmp_path):
+    config = config_from_dict({"release_distance_from_m": 1.1, "corridor_narrowed_by": 0.5})
+    curriculum = Curriculum(config, tmp_path, ["c1"])
+    _, pools = curriculum._lanes("c1", 0, 8)
+    own = float(pools.lanes[0].cranes.release_distance[0])
+    site = float(pools.lanes[0].rules[2])
+
+    def d_off(progress):
+        lanes = curriculum._corridors(pools, progress).lanes
+        return [float(p.cranes.release_distance[0]) for p in lanes], float(lanes[0].rules[2])
+
+    assert d_off(0.0) == (pytest.approx([1.1] * len(pools.lanes)), pytest.approx(site))
+    assert d_off(0.25)[0] == pytest.approx([0.5 * (1.1 + own)] * len(pools.lanes))
+    assert d_off(0.75)[0] == pytest.approx([own] * len(pools.lanes))
+
+
 def test_the_learning_rate_falls_between_the_env_steps_the_config_names():
     cfg = PPOConfig(
         num_envs=64, num_steps=16, update_epochs=2, num_minibatches=4, lr=1e-3,

@@ -103,8 +103,12 @@ class CurriculumConfig:
     """[m] the training lifts' approach-corridor radius at a stage's start, narrowing linearly to
     the site's by ``corridor_narrowed_by`` of the stage's budget (0: the site's throughout);
     held-out lifts always use the site's"""
+    release_distance_from_m: float = 0.0
+    """[m] the training lifts' release tolerance (d_off) at a stage's start, narrowing with the
+    corridors to the cranes' own (0: theirs throughout); held-out lifts always use theirs"""
     corridor_narrowed_by: float = 0.5
-    """fraction of a stage's step budget after which the training corridor is the site's"""
+    """fraction of a stage's step budget after which the training corridor and release
+    tolerance are the site's"""
     shield: bool = False
     """every command of training, held-out checks and recorded demonstrations through the
     anti-collision shield (``liftpath.shield``; docs/shield.md)"""
@@ -234,8 +238,9 @@ def _validate(c: CurriculumConfig, where: str) -> None:
         raise LiftpathError(f"{where}: mid_lift_starts must be in [0, 1], not {c.mid_lift_starts}")
     if not 0 <= c.corridor_narrowed_by <= 1:
         raise LiftpathError(f"{where}: corridor_narrowed_by must be in [0, 1]")
-    if not 0 <= c.corridor_radius_from_m <= 20:
-        raise LiftpathError(f"{where}: corridor_radius_from_m must be in [0, 20] m")
+    for name in ("corridor_radius_from_m", "release_distance_from_m"):
+        if not 0 <= getattr(c, name) <= 20:
+            raise LiftpathError(f"{where}: {name} must be in [0, 20] m")
     if not isinstance(c.demo_episodes, int) or c.demo_episodes < 1:
         raise LiftpathError(f"{where}: demo_episodes must be a positive whole number")
     if not c.demo_noise >= 0:

@@ -122,16 +122,21 @@ class Curriculum:
         return params.replace(lanes=moved)
 
     def _corridors(self, params: LaneParams, progress: float) -> LaneParams:
-        """The training lanes with the corridor radius of this point in the stage."""
+        """The training lanes with the corridor radius and release tolerance of this point in
+        the stage."""
         c = self.config
-        if c.corridor_radius_from_m <= 0:
+        if c.corridor_radius_from_m <= 0 and c.release_distance_from_m <= 0:
             return params
         left = max(0.0, 1.0 - progress / max(c.corridor_narrowed_by, 1e-9))
 
+        def wider(own: object, start: float) -> object:
+            return own + left * jnp.maximum(start - own, 0.0) if start > 0 else own
+
         def widened(p: object) -> object:
-            site = p.rules[2]
-            radius = site + left * max(c.corridor_radius_from_m - site, 0.0)
-            return p.replace(rules=p.rules.at[2].set(radius))
+            radius = wider(p.rules[2], c.corridor_radius_from_m)
+            d_off = wider(p.cranes.release_distance, c.release_distance_from_m)
+            cranes = p.cranes.replace(release_distance=d_off)
+            return p.replace(rules=p.rules.at[2].set(radius), cranes=cranes)
 
         return params.replace(lanes=tuple(widened(p) for p in params.lanes))
 
