@@ -1,6 +1,6 @@
-# The plain network (no scripted operator inside the policy, residual: false) learning C1 by PPO
-# from scratch, without demonstrations: the learning design of docs/training.md ("Learning from
-# scratch"). Everything not set here is as configs/default.yaml.
+# The plain network (no scripted operator inside the policy, residual: false) learning the
+# curriculum by PPO from scratch, without demonstrations: the learning design of docs/training.md
+# ("Learning from scratch"). Everything not set here is as configs/default.yaml.
 reward: shaped          # progress along the way in and over the site, a bounded fine term
 mid_lift_starts: 0.5    # half the training lifts start part-way along their way (redrawn)
 corridor_radius_from_m: 2.5   # training corridors of 2.5 m radius at first, narrowing to the site's
@@ -15,5 +15,7 @@ ppo:
   num_steps: 32
   update_epochs: 4          # ... but 64 gradient steps an update instead of 8
   num_minibatches: 16
-stages:
+stages:  # liftpath train --stage all --config configs/plain.yaml: C1 -> C2 -> C3, 30 M steps each
   c1: {success: 0.99, max_collision: 0.0, min_env_steps: 300000, max_env_steps: 30000000}
+  c2: {success: 0.98, max_collision: 0.02, min_env_steps: 300000, max_env_steps: 30000000}
+  c3: {success: 0.95, max_collision: 0.05, min_env_steps: 300000, max_env_steps: 30000000}
