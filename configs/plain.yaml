@@ -5,6 +5,7 @@ reward: shaped          # progress along the way in and over the site, a bounded
 mid_lift_starts: 0.5    # half the training lifts start part-way along their way (redrawn)
 corridor_radius_from_m: 2.5   # training corridors of 2.5 m radius at first, narrowing to the site's
 corridor_narrowed_by: 0.6     # 0.5 m by 60 % of the budget (held-out lifts: always the site's)
+release_distance_from_m: 1.0  # the release tolerance d_off too, from 1 m to the cranes' 0.3 m
 ppo:
   residual: false
   normalize_reward: false   # the shaped reward has a fixed scale
