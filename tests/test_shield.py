@@ -213,3 +213,19 @@ def test_site_files_carry_the_shield_zones_and_refuse_bad_ones(site, tmp_path):
     path.write_text(yaml.safe_dump(data))
     with pytest.raises(SiteError, match="priority"):
         load_site(path)
+
+
+def test_a_plan_tracked_through_the_shield_records_where_it_intervened(site):
+    from liftpath.liftplan import scripted_plan
+    from liftpath.plan.guard import guard_plan
+
+    plan = scripted_plan(site)
+    guarded_plan = guard_plan(site, tuple(site.current_lifts), plan)
+    flags = [track.shielded for track in guarded_plan.cranes]
+    assert all(
+        f is not None and len(f) == len(t.t) for f, t in zip(flags, plan.cranes, strict=True)
+    )
+    count = guarded_plan.metrics["shield_interventions"]
+    assert count > 0  # the scripted waypoints pass close to the storey: the shield slows them
+    assert sum(int(np.sum(f)) for f in flags) >= count
+    np.testing.assert_array_equal(guarded_plan.cranes[0].q, plan.cranes[0].q)  # the plan stays
