@@ -39,7 +39,7 @@ from liftpath.learn import checkpoint
 from liftpath.learn.config import DEFAULT_STAGES, config_from_dict
 from liftpath.learn.demos import save_demos
 from liftpath.learn.policy import load_policy
-from liftpath.learn.runner import Curriculum, _make_env
+from liftpath.learn.runner import Curriculum
 from record import BENCHMARKS_MD, record
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -85,8 +85,8 @@ def record_demos(config: object, stage: str, policy_folder: Path, path: Path) ->
     from liftpath.learn.record import rollout_demos
 
     index = ("c1", "c2", "c3").index(stage)
-    env, params = _make_env(
-        config.site, stage, config.demo_episodes, config.demo_seed + index, config.max_steps
+    env, params = Curriculum(config, policy_folder, [stage])._env(
+        stage, config.demo_seed + index, config.demo_episodes
     )
     nets, stats, _ = load_policy(policy_folder)
     meta = {"site": "casestudy", "stage": stage, "source": "policy", "source_detail": "benchmark"}

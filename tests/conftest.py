@@ -44,3 +44,19 @@ def run_cli(monkeypatch, capsys, *args):
         code = e.code or 0
     out, err = capsys.readouterr()
     return code, out, err
+
+
+def with_shield_flags(plan, flags: np.ndarray):
+    """``plan`` as if made with the shield: its first crane flagged at ``flags`` (a boolean per
+    time stamp), the second never, and the plan's count of changed steps to match."""
+    import dataclasses
+
+    first, second = plan.cranes
+    return dataclasses.replace(
+        plan,
+        cranes=(
+            dataclasses.replace(first, shielded=flags),
+            dataclasses.replace(second, shielded=np.zeros(len(second.t), bool)),
+        ),
+        metrics={**plan.metrics, "shield_interventions": int(flags.sum())},
+    )

@@ -12,6 +12,7 @@ import sys
 import numpy as np
 import pytest
 
+from conftest import with_shield_flags
 from liftpath.cli import main
 from liftpath.liftplan import (
     ClearanceTimeline,
@@ -159,18 +160,10 @@ SHIELDED_STAMPS = (slice(40, 60), slice(100, 104))
 
 @pytest.fixture(scope="module")
 def shielded_plan(plan):
-    tc1, tc2 = plan.cranes
-    flags = np.zeros(len(tc1.t), bool)
+    flags = np.zeros(len(plan.cranes[0].t), bool)
     for span in SHIELDED_STAMPS:
         flags[span] = True
-    return dataclasses.replace(
-        plan,
-        cranes=(
-            dataclasses.replace(tc1, shielded=flags),
-            dataclasses.replace(tc2, shielded=np.zeros(len(tc2.t), bool)),
-        ),
-        metrics={**plan.metrics, "shield_interventions": 24},
-    )
+    return with_shield_flags(plan, flags)
 
 
 @pytest.fixture(scope="module")

@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from conftest import with_shield_flags
 from liftpath.cli import app
 from liftpath.crane.params import crane_params
 from liftpath.crane.parts import crane_boxes
@@ -97,17 +98,9 @@ SHIELDED_STAMPS = slice(40, 60)
 
 @pytest.fixture(scope="module")
 def shielded_plan(plan):
-    tc1, tc2 = plan.cranes
-    flags = np.zeros(len(tc1.t), bool)
+    flags = np.zeros(len(plan.cranes[0].t), bool)
     flags[SHIELDED_STAMPS] = True
-    return dataclasses.replace(
-        plan,
-        cranes=(
-            dataclasses.replace(tc1, shielded=flags),
-            dataclasses.replace(tc2, shielded=np.zeros(len(tc2.t), bool)),
-        ),
-        metrics={**plan.metrics, "shield_interventions": int(flags.sum())},
-    )
+    return with_shield_flags(plan, flags)
 
 
 @pytest.fixture(scope="module")

@@ -94,13 +94,15 @@ class Curriculum:
 
     # SETUP
 
-    def _env(self, stage: str, seed: int, n: int) -> tuple:
+    def _spec(self, stage: str, seed: int, n: int) -> _EnvSpec:
         c = self.config
-        return _make_env(c.site, stage, n, seed, c.max_steps, c.reward, _changes(c), c.shield)
+        return _EnvSpec(c.site, stage, n, seed, c.max_steps, c.reward, _changes(c), c.shield)
+
+    def _env(self, stage: str, seed: int, n: int) -> tuple:
+        return _make_env(self._spec(stage, seed, n))
 
     def _lanes(self, stage: str, seed: int, n: int) -> tuple:
-        c = self.config
-        return _make_lanes(c.site, stage, n, seed, c.max_steps, c.reward, _changes(c), c.shield)
+        return _make_lanes(self._spec(stage, seed, n))
 
     def _starts(
         self, lanes: Lanes, params: LaneParams, seed: int, chunk: int, progress: float = 0.0
@@ -520,48 +522,49 @@ def _changes(c: CurriculumConfig) -> tuple:
     return tuple(sorted(c.reward_changes.items()))
 
 
-def _reward(reward: str, changes: tuple) -> RewardConfig:
-    return PRESETS[reward].replace(**dict(changes))
+class _EnvSpec(NamedTuple):
+    """What a stage's environments are made from (hashable: runs in one process share them)."""
+
+    site: str | None
+    stage: str
+    n_tasks: int
+    seed: int
+    max_steps: int
+    reward: str
+    changes: tuple
+    shield: bool
+
+    def reward_config(self) -> RewardConfig:
+        return PRESETS[self.reward].replace(**dict(self.changes))
 
 
 @functools.lru_cache(maxsize=16)
-def _make_env(
-    site: str | None,
-    stage: str,
-    n: int,
-    seed: int,
-    max_steps: int,
-    reward: str,
-    changes: tuple,
-    shield: bool = False,
-) -> tuple:
+def _make_env(spec: _EnvSpec) -> tuple:
     """Environments are immutable: runs in one process share them."""
-    the_site = _resolve_site(site)
+    site = _resolve_site(spec.site)
     env, params = make(
-        site=the_site,
-        stage=stage,
-        n_tasks=n,
-        seed=seed,
-        max_steps=max_steps,
-        reward=_reward(reward, changes),
+        site=site,
+        stage=spec.stage,
+        n_tasks=spec.n_tasks,
+        seed=spec.seed,
+        max_steps=spec.max_steps,
+        reward=spec.reward_config(),
     )
-    return (shielded(env, the_site, float(params.dt)) if shield else env), params
+    return (shielded(env, site, float(params.dt)) if spec.shield else env), params
 
 
 @functools.lru_cache(maxsize=16)
-def _make_lanes(
-    site: str | None,
-    stage: str,
-    n: int,
-    seed: int,
-    max_steps: int,
-    reward: str,
-    changes: tuple,
-    shield: bool = False,
-) -> tuple:
+def _make_lanes(spec: _EnvSpec) -> tuple:
     """A stage's training lanes (``liftpath.learn.lanes``), shared by runs in one process."""
-    reward_config = _reward(reward, changes)
-    return stage_lanes(site, stage, n, seed, shield, max_steps=max_steps, reward=reward_config)
+    return stage_lanes(
+        spec.site,
+        spec.stage,
+        spec.n_tasks,
+        spec.seed,
+        spec.shield,
+        max_steps=spec.max_steps,
+        reward=spec.reward_config(),
+    )
 
 
 @functools.lru_cache(maxsize=16)
