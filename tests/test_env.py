@@ -10,7 +10,15 @@ import pytest
 
 import liftpath.env as lenv
 from liftpath.crane.kinematics import inverse_kinematics
-from liftpath.env.core import TRAVEL_FADE_M, TRAVEL_NEAR_M, _initial_state, _way_in
+from liftpath.env.core import (
+    TRAVEL_FADE_M,
+    TRAVEL_NEAR_M,
+    _initial_state,
+    _way_in,
+    free_bearings,
+    sector_on_short_way,
+    slew_is_free,
+)
 from liftpath.env.observe import OTHER_FROM, OTHER_TO
 from liftpath.env.reward import PRESETS, TERMS, RewardConfig, max_step_penalty, reward_terms
 from liftpath.env.scripted import scripted_action
@@ -342,3 +350,57 @@ def test_the_way_in_goes_through_the_approach_corridor_and_over_the_site():
     assert (way, under) == pytest.approx((np.hypot(0.2, 6.0), 0.0))
     far = jnp.array([[40.0, 0.0, 26.0]])  # across the site: 4 m under the travel height
     assert np.asarray(_way_in(params, target, far))[0, 2] == pytest.approx(4.0)
+
+
+def test_the_way_in_goes_the_long_way_round_a_parked_crane_that_blocks_the_short_one():
+    from types import SimpleNamespace
+
+    params = SimpleNamespace(rules=jnp.array([0.6, 2.0, 0.5, 4.0, 0.0]), travel_z=jnp.array([0.0]))
+    q = jnp.array([[0.0, 30.0, 40.0]])  # a crane at the origin: its hook at (30, 0, 10)
+    hook, target = jnp.array([[30.0, 0.0, 10.0]]), jnp.array([[0.0, 30.0, 10.0]])
+    goal_q = jnp.array([[np.pi / 2, 30.0, 40.0]])
+    in_the_way = (goal_q, jnp.array([[np.pi / 4, 0.1]]))  # the parked crane between them
+    way = np.asarray(_way_in(params, target, hook, q, in_the_way))[0, 0]
+    assert way == pytest.approx(np.hypot(30.0 * 1.5 * np.pi, 4.0) + 4.0)  # three quarters round
+    behind = (goal_q, jnp.array([[-np.pi / 2, 0.1]]))  # the parked crane on the far side
+    way = np.asarray(_way_in(params, target, hook, q, behind))[0, 0]
+    assert way == pytest.approx(np.sqrt(30.0**2 + 30.0**2 + 4.0**2) + 4.0)  # as with none
+
+
+def test_c2_tasks_carry_the_slew_sectors_that_the_parked_crane_blocks():
+    env, params = lenv.make(stage="c2", n_tasks=24, seed=3)
+    t = params.tasks
+    free = np.asarray(free_bearings(env, params))
+    rows = np.arange(24)
+    k = np.argmax(np.asarray(t.active), -1)
+    sectors = np.asarray(t.blocked)[rows, k]
+    for leg, (start, end) in enumerate([(t.start_q, t.pick_q), (t.pick_q, t.place_q)]):
+        start, end = np.asarray(start)[rows, k, 0], np.asarray(end)[rows, k, 0]
+        ways = np.asarray(slew_is_free(jnp.asarray(free[rows, k, leg]), start, end))
+        short = np.where(np.angle(np.exp(1j * (end - start))) >= 0, 0, 1)
+        exact = ~ways[rows, short]  # the short slew passes a bearing no radius gets past
+        by_sector = np.asarray(sector_on_short_way(jnp.asarray(sectors[:, leg]), start, end))
+        np.testing.assert_array_equal(by_sector, exact)
+    assert (sectors[..., 1] > 0).any()  # some lifts have the parked crane in their way
+    assert np.all(np.asarray(t.blocked)[rows, 1 - k, :, 1] < 0)  # the parked crane has none
+    _, c1 = lenv.make(stage="c1", n_tasks=8)
+    assert np.all(np.asarray(c1.tasks.blocked)[..., 1] < 0)
+
+
+def test_the_shaped_reward_pays_a_loaded_slew_round_the_parked_crane_not_into_it():
+    env, params = lenv.make(stage="c2", n_tasks=24, seed=3, reward=PRESETS["shaped"])
+    t = params.tasks
+    k = np.argmax(np.asarray(t.active), -1)
+    pick, place = (np.asarray(x)[np.arange(24), k, 0] for x in (t.pick_q, t.place_q))
+    sector = np.asarray(t.blocked)[np.arange(24), k, 1]
+    blocked = np.asarray(sector_on_short_way(jnp.asarray(sector), pick, place))
+    i = int(np.flatnonzero(blocked)[0])  # a lift whose module cannot slew the short way
+    state = _initial_state(params, jnp.int32(i))
+    state = state.replace(q=t.pick_q[i], loaded=state.loaded.at[k[i]].set(True))
+    short = np.sign(np.angle(np.exp(1j * (place[i] - pick[i]))))
+    progress = []
+    for turn in (short, -short):
+        action = jnp.zeros((2, 3)).at[k[i], 0].set(turn)
+        info = env.step(jax.random.PRNGKey(0), state, action, params)[-1]
+        progress.append(float(info["reward_terms"][k[i], TERMS.index("cr_p")]))
+    assert progress[0] < 0 < progress[1]  # into the parked crane costs, round it pays

@@ -63,6 +63,36 @@ def test_the_update_step_is_traced_once(c1):
     assert all(np.isfinite(np.asarray(v)).all() for v in metrics.values())
 
 
+def test_a_stage_takes_the_other_cranes_statistics_from_its_own_observations(c1):
+    from liftpath.env.observe import OTHER_FROM, OTHER_TO
+    from liftpath.learn import networks as nn
+
+    config = dataclasses.replace(TINY, residual=False)
+    env, params = c1
+    ts = PPO(config, env).init(jax.random.PRNGKey(0), params)
+    for _ in range(2):
+        ts, _ = PPO(config, env).update(ts, params)
+    env2, params2 = lenv.make(stage="c2", n_tasks=16, seed=3, max_steps=80)
+    ppo2 = PPO(config, env2)
+    ts2 = ppo2.init(jax.random.PRNGKey(1), params2, carry=(ts.nets, ts.stats))
+    kept, adopted = ts.stats, ts2.stats
+    zero = (np.asarray(kept["var"]) == 0) & (np.asarray(kept["mean"]) == 0)
+    assert zero[:, OTHER_FROM:OTHER_TO].all()  # C1 sees the other crane's entries at zero only
+    for k in ("mean", "var"):  # the rest as C1 left them
+        np.testing.assert_array_equal(np.asarray(adopted[k])[~zero], np.asarray(kept[k])[~zero])
+    present = np.asarray(adopted["mean"])[:, OTHER_FROM]
+    np.testing.assert_allclose(present, 1.0, rtol=1e-4)  # the other crane is always there ...
+    assert np.all(np.asarray(adopted["var"])[:, OTHER_FROM] <= nn.VAR_FLOOR)  # ... a constant
+    parked = np.asarray(adopted["var"])[:, OTHER_FROM + 1 : OTHER_FROM + 4]  # its slew, trolley
+    assert np.all(parked > 1e-3)  # their scales: C2's own, not shrunk by C1's count
+    obs, lifting = ts2.obs, np.asarray(ppo2._mask(ts2.env_state))  # the first C2 steps:
+    np.testing.assert_allclose(  # the lifting cranes act as they would have with C1's statistics
+        np.asarray(nn.deterministic_action(ts2.nets, adopted, obs))[lifting],
+        np.asarray(nn.deterministic_action(ts2.nets, kept, obs))[lifting],
+        atol=1e-6,
+    )
+
+
 def test_the_noise_floor_falls_linearly_between_its_two_step_counts(c1):
     env, _ = c1
     cfg = dataclasses.replace(

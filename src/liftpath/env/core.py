@@ -29,6 +29,7 @@ from liftpath.crane.params import crane_params
 from liftpath.env.observe import OBS_SIZE, nearest_direction, observe
 from liftpath.env.reward import RewardConfig, max_step_penalty, reward_terms
 from liftpath.env.types import (
+    NO_SECTOR,
     EnvParams,
     EnvState,
     ShieldMemory,
@@ -158,7 +159,30 @@ TRAVEL_MARGIN_M = 0.5
 """margin [m] above the clearance rule with which a module at travel height clears the site"""
 
 
-def _way_in(params: EnvParams, target: chex.Array, hook: chex.Array) -> chex.Array:
+def sector_on_short_way(sector: chex.Array, start: chex.Array, end: chex.Array) -> chex.Array:
+    """Whether the short slew from ``start`` to ``end`` [rad] passes the ``sector`` (..., 2):
+    centre and half-width [rad], a negative half-width for none (``TaskPool.blocked``)."""
+    d = wrap_angle(end - start)
+    turn = jnp.where(d >= 0, 1.0, -1.0)
+    ahead = (turn * (sector[..., 0] - start)) % (2 * jnp.pi)  # the sector's centre, on the way
+    apart = jnp.where(ahead <= jnp.abs(d), 0.0, jnp.minimum(ahead - jnp.abs(d), 2 * jnp.pi - ahead))
+    return apart <= sector[..., 1]
+
+
+def slew_to_go(sector: chex.Array, start: chex.Array, end: chex.Array) -> chex.Array:
+    """The signed slew [rad] from ``start`` to ``end``: the short way, or the long way round
+    where the short one passes the blocked ``sector``."""
+    d = wrap_angle(end - start)
+    return jnp.where(sector_on_short_way(sector, start, end), d - jnp.sign(d) * 2 * jnp.pi, d)
+
+
+def _way_in(
+    params: EnvParams,
+    target: chex.Array,
+    hook: chex.Array,
+    q: chex.Array | None = None,
+    leg: tuple[chex.Array, chex.Array] | None = None,
+) -> chex.Array:
     """(n, 3) the hook's way to its target [m], its straight distance and how far it is under its
     travel height away from the target.
 
@@ -167,16 +191,34 @@ def _way_in(params: EnvParams, target: chex.Array, hook: chex.Array) -> chex.Arr
     shaping reward measures progress along it, so that a hook lowered beside its target (where
     the waiting module or the storey below is in the way) has not come closer. Away from the
     target (``TRAVEL_NEAR_M`` and ``TRAVEL_FADE_M`` in plan) the hook should be at its travel
-    height (``EnvParams.travel_z``): a straight way across the site runs into the core.
+    height (``EnvParams.travel_z``): a straight way across the site runs into the core. Where a
+    parked crane blocks the short slew to the target (``leg``: the task's target configuration
+    and blocked sector, ``_leg``; ``q`` the cranes' configurations), the way to the corridor's
+    top goes the long way round, an arc at the mean of the hook's and the target's radius.
     """
     radius, height = params.rules[2], params.rules[3]
     straight = jnp.linalg.norm(target - hook, axis=-1)
     plan = jnp.linalg.norm(target[:, :2] - hook[:, :2], axis=-1)
     top = target.at[:, 2].add(height)
     around = jnp.linalg.norm(top - hook, axis=-1) + height
+    way = jnp.where(plan > radius, around, straight)
+    if leg is not None:
+        goal_q, sector = leg
+        blocked = sector_on_short_way(sector, q[:, 0], goal_q[:, 0])
+        arc = 0.5 * (q[:, 1] + goal_q[:, 1]) * jnp.abs(slew_to_go(sector, q[:, 0], goal_q[:, 0]))
+        round_ = jnp.sqrt(arc**2 + (goal_q[:, 1] - q[:, 1]) ** 2 + (top[:, 2] - hook[:, 2]) ** 2)
+        way = jnp.where(blocked, round_ + height, way)
     away = jnp.clip((plan - TRAVEL_NEAR_M) / TRAVEL_FADE_M, 0.0, 1.0)
     under = jnp.maximum(params.travel_z - hook[:, 2], 0.0) * away
-    return jnp.stack([jnp.where(plan > radius, around, straight), straight, under], -1)
+    return jnp.stack([way, straight, under], -1)
+
+
+def _leg(state: EnvState) -> tuple[chex.Array, chex.Array]:
+    """(n, 3) each crane's target configuration and (n, 2) the sector blocked on its way there."""
+    t = _task_fields(state)
+    loaded = state.loaded[:, None]
+    sector = jnp.where(loaded, t.blocked[:, 1], t.blocked[:, 0])
+    return jnp.where(loaded, t.place_q, t.pick_q), sector
 
 
 def _error(params: EnvParams, state: EnvState) -> chex.Array:
@@ -223,9 +265,9 @@ def _step(env: DualCraneEnv, params: EnvParams, state: EnvState, action: chex.Ar
     n = state.q.shape[0]
     action = commanded(state, action)
     moved, attached, released = transition(params, state, action)
-    target = _target_hook(state)
-    way = _way_in(params, target, hook_position(params.cranes, state.q))
-    next_way = _way_in(params, target, hook_position(params.cranes, moved.q))
+    target, leg = _target_hook(state), _leg(state)
+    way = _way_in(params, target, hook_position(params.cranes, state.q), state.q, leg)
+    next_way = _way_in(params, target, hook_position(params.cranes, moved.q), moved.q, leg)
 
     clr = env.clearance(params, moved)
     obs, error = env.observe(params, moved, clr)
@@ -395,15 +437,47 @@ def slew_reachable(site: Site, tasks: TaskPool) -> np.ndarray:
     (empty) and the way to the set-down (loaded), one direction of slew passes only such bearings.
     This is a necessary condition, not a plan: a task that passes may still need a detour.
     """
-    return np.asarray(_reachable(*make_env(site, tasks, first_observations=False)))
+    return parked_ways(site, tasks)[0]
+
+
+def parked_ways(site: Site, tasks: TaskPool) -> tuple[np.ndarray, np.ndarray]:
+    """(p,) ``slew_reachable``, and (p, n, 2, 2) ``TaskPool.blocked``: for each moving crane
+    beside a parked one, the smallest sector of slew that holds every bearing it cannot pass,
+    empty and loaded (the shaped reward's way goes round it)."""
+    env, params = make_env(site, tasks, first_observations=False)
+    free = free_bearings(env, params)
+    reachable = np.asarray(_reachable(params, free))
+    free, t = np.asarray(free), params.tasks
+    active, present = np.asarray(t.active), np.asarray(t.present)
+    beside_parked = active & np.any(present & ~active, -1, keepdims=True)
+    sectors = np.full((*free.shape[:3], 2), NO_SECTOR, np.float32)
+    for i, k in zip(*np.nonzero(beside_parked), strict=True):
+        sectors[i, k] = [_blocked_sector(f) for f in free[i, k]]
+    return reachable, sectors
+
+
+def _blocked_sector(free: np.ndarray) -> tuple[float, float]:
+    """Centre and half-width [rad] of the smallest sector holding the bearings not ``free``."""
+    blocked = np.flatnonzero(~free)
+    if blocked.size == 0:
+        return 0.0, NO_SECTOR
+    step = 2 * np.pi / free.size
+    gaps = np.diff(np.append(blocked, blocked[0] + free.size))  # to the next blocked bearing
+    j = int(np.argmax(gaps))  # the sector is all but the widest free gap, after blocked[j]
+    first = blocked[(j + 1) % blocked.size]
+    width = (blocked[j] - first) % free.size + 1
+    centre = -np.pi + step * (first + (width - 1) / 2)
+    return float(np.angle(np.exp(1j * centre))), float(width * step / 2)
 
 
 @functools.partial(jax.jit, static_argnums=0)
-def _reachable(env: DualCraneEnv, params: EnvParams) -> chex.Array:
+def free_bearings(env: DualCraneEnv, params: EnvParams) -> chex.Array:
+    """(p, n, 2, BEARINGS) whether crane k of each task, alone moving, empty (0) or loaded (1),
+    fits at each bearing at some trolley radius, hook at its highest, beside the other cranes at
+    their starts (where they stay parked in C2)."""
     bearings = jnp.linspace(-jnp.pi, jnp.pi, BEARINGS, endpoint=False)
 
     def passable(state: EnvState, k: int, loaded: bool) -> chex.Array:
-        """(BEARINGS,) whether crane k, alone moving, fits at each bearing at some radius."""
         lo, hi = params.cranes.q_min[k, 1], params.cranes.q_max[k, 1]
         radii = jnp.linspace(lo, hi, RADII)
 
@@ -415,27 +489,34 @@ def _reachable(env: DualCraneEnv, params: EnvParams) -> chex.Array:
         grid = jax.vmap(lambda b: jax.vmap(lambda r: fits(b, r))(radii))(bearings)
         return jnp.any(grid, -1)
 
-    def leg(free: chex.Array, start: chex.Array, end: chex.Array) -> chex.Array:
-        between = []
-        for sign in (1.0, -1.0):
-            ahead = (sign * (bearings - start)) % (2 * jnp.pi)
-            span = (sign * (end - start)) % (2 * jnp.pi)
-            between.append(jnp.all(free | (ahead >= span)))
-        return between[0] | between[1]
-
-    def reachable(task: chex.Array) -> chex.Array:
+    def table(task: chex.Array) -> chex.Array:
         state = _initial_state(params, task)
-        t = _task_fields(state)
-        ok = jnp.bool_(True)
-        for k in range(state.q.shape[0]):
-            empty, loaded = passable(state, k, False), passable(state, k, True)
-            ok &= ~t.active[k] | (
-                leg(empty, t.start_q[k, 0], t.pick_q[k, 0])
-                & leg(loaded, t.pick_q[k, 0], t.place_q[k, 0])
-            )
-        return ok
+        n = state.q.shape[0]
+        return jnp.stack(
+            [jnp.stack([passable(state, k, False), passable(state, k, True)]) for k in range(n)]
+        )
 
-    return jax.vmap(reachable)(jnp.arange(params.task_table.shape[0]))
+    return jax.vmap(table)(jnp.arange(params.task_table.shape[0]))
+
+
+def slew_is_free(free: chex.Array, start: chex.Array, end: chex.Array) -> chex.Array:
+    """(..., 2) whether slewing from ``start`` to ``end`` [rad] passes only free bearings
+    (``free`` (..., BEARINGS) as ``free_bearings`` gives), turning positive (0) or negative (1)."""
+    bearings = jnp.linspace(-jnp.pi, jnp.pi, BEARINGS, endpoint=False)
+    ways = []
+    for sign in (1.0, -1.0):
+        ahead = (sign * (bearings - start[..., None])) % (2 * jnp.pi)
+        span = (sign * (end - start)[..., None]) % (2 * jnp.pi)
+        ways.append(jnp.all(free | (ahead >= span), -1))
+    return jnp.stack(ways, -1)
+
+
+@jax.jit
+def _reachable(params: EnvParams, free: chex.Array) -> chex.Array:
+    t = params.tasks
+    to_pick = jnp.any(slew_is_free(free[:, :, 0], t.start_q[..., 0], t.pick_q[..., 0]), -1)
+    to_place = jnp.any(slew_is_free(free[:, :, 1], t.pick_q[..., 0], t.place_q[..., 0]), -1)
+    return jnp.all(~t.active | (to_pick & to_place), -1)
 
 
 def make(

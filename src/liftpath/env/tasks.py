@@ -25,7 +25,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from liftpath.crane.kinematics import hook_point_for, inverse_kinematics
-from liftpath.env.types import TaskPool
+from liftpath.env.types import NO_SECTOR, TaskPool
 from liftpath.errors import LiftpathError
 from liftpath.site.model import Module, Site
 
@@ -81,7 +81,18 @@ def _pool(rows: list[dict[str, np.ndarray]]) -> TaskPool:
     fields = {k: jnp.asarray(np.stack([r[k] for r in rows]).astype(np.float32)) for k in rows[0]}
     fields["active"] = fields["active"].astype(bool)
     fields["present"] = fields["present"].astype(bool)
+    if "blocked" not in fields:
+        fields["blocked"] = jnp.full((*fields["active"].shape, 2, 2), NO_SECTOR)
     return TaskPool(**fields)
+
+
+def _with_parked_ways(site: Site, pool: TaskPool) -> tuple[TaskPool, np.ndarray]:
+    """The pool with the sectors its parked cranes block (``env.core.parked_ways``), and (p,)
+    whether each task can be done at all."""
+    from liftpath.env.core import parked_ways
+
+    reachable, sectors = parked_ways(site, pool)
+    return pool.replace(blocked=jnp.asarray(sectors)), reachable
 
 
 def _task(
@@ -139,7 +150,7 @@ def case_study_tasks(site: Site, stage: str) -> TaskPool:
         lifts = [module if j == k else None for j in range(n)]
         one = [j == k for j in range(n)]
         rows.append(_task(site, lifts, start, one, one if stage == "c1" else [True] * n))
-    return _pool(rows)
+    return _pool(rows) if stage == "c1" else _with_parked_ways(site, _pool(rows))[0]
 
 
 def _random_q(crane: object, rng: np.random.Generator) -> np.ndarray:
@@ -174,7 +185,7 @@ def random_lift_tasks(
 
     ``crane`` (C1 and C2): the index of the crane that lifts in every task; by default each task
     draws one of the cranes that have modules."""
-    from liftpath.env.core import safe_tasks, slew_reachable
+    from liftpath.env.core import safe_tasks
 
     _check_stage(site, stage)
     rng = np.random.default_rng(seed)
@@ -191,7 +202,8 @@ def random_lift_tasks(
         )
         ok = safe_tasks(site, pool)
         if stage == "c2":  # the parked crane must leave the learner a way round
-            ok = ok & slew_reachable(site, pool)
+            pool, reachable = _with_parked_ways(site, pool)
+            ok = ok & reachable
         safe = np.flatnonzero(ok)[: n_tasks - count]
         kept.append(on_host(lambda x, s=safe: x[s], pool))
         count += len(safe)

@@ -28,6 +28,9 @@ class TaskPool:
     present: chex.Array  # (p, n) bool: the crane is on site (C1 has one crane only)
     start_obs: chex.Array | None = None  # (p, n, OBS_SIZE) first observation, set by make_env
     start_loaded: chex.Array | None = None  # (p, n) bool: starts carrying its module (or None)
+    blocked: chex.Array | None = None  # (p, n, 2, 2) slew sector the parked cranes block
+    # (centre, half-width [rad]; half-width < 0: none), empty (0) and loaded (1); see
+    # env.core.parked_ways. None: none anywhere
 
 
 @chex.dataclass(frozen=True)
@@ -95,7 +98,12 @@ def _row_layout(n: int) -> list[tuple[str, tuple[int, ...]]]:
         ("present", (n,)),
         ("start_obs", (n, OBS_SIZE)),
         ("start_loaded", (n,)),
+        ("blocked", (n, 2, 2)),
     ]
+
+
+NO_SECTOR = -1.0
+"""the half-width of ``TaskPool.blocked`` where nothing is blocked"""
 
 
 def pack_tasks(pool: TaskPool) -> chex.Array:
@@ -105,7 +113,7 @@ def pack_tasks(pool: TaskPool) -> chex.Array:
     for name, shape in _row_layout(n):
         value = getattr(pool, name)
         if value is None:
-            value = jnp.zeros((p, *shape))
+            value = jnp.full((p, *shape), NO_SECTOR if name == "blocked" else 0.0)
         columns.append(jnp.asarray(value, jnp.float32).reshape(p, -1))
     return jnp.concatenate(columns, -1)
 

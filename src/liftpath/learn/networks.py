@@ -152,6 +152,23 @@ def init_stats(n_nets: int, obs_size: int) -> dict:
     }
 
 
+def adopt_unseen(stats: dict, obs: chex.Array, mask: chex.Array) -> dict:
+    """Statistics carried into a new stage, with the entries they only ever saw at zero (the
+    other crane's, after C1) taken from the stage's first observations (..., n, OBS_SIZE).
+
+    Merged into the carried ones instead, a constant entry such as the other crane's presence
+    would drift from C1's 0 towards C2's 1 and look varying for the whole stage, and every such
+    entry's scale would shrink by a factor ``count`` wide: the first C2 updates would see them
+    blown up to the clip. The weights from entries that were always zero are still zero
+    (``init_network``; no gradient reaches them), so adopting their statistics leaves the policy
+    as it was.
+    """
+    none = init_stats(*stats["mean"].shape)
+    fresh = update_stats(none | {"count": none["count"] * 1e-8}, obs, mask)  # these alone
+    unseen = (stats["var"] == 0) & (stats["mean"] == 0)
+    return stats | {k: jnp.where(unseen, fresh[k], stats[k]) for k in ("mean", "var")}
+
+
 def update_stats(stats: dict, obs: chex.Array, mask: chex.Array) -> dict:
     """Merge a batch of observations (..., n, OBS_SIZE) with weights mask (..., n) (Chan et al.).
 

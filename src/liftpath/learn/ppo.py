@@ -230,6 +230,8 @@ class PPO:
         ]
         obs = self.lanes.to_slots([o for o, _ in resets])
         env_state = tuple(s for _, s in resets)
+        if carry is not None and cfg.normalize_obs:
+            stats = nn.adopt_unseen(stats, obs, self._mask(env_state))
         zeros = jnp.zeros((self.n,), jnp.float32)
         return TrainState(
             nets=nets,

@@ -18,7 +18,13 @@ import jax
 import jax.numpy as jnp
 
 from liftpath.crane.kinematics import wrap_angle
-from liftpath.env.core import DualCraneEnv, _first_observations, _initial_state, _task_fields
+from liftpath.env.core import (
+    DualCraneEnv,
+    _first_observations,
+    _initial_state,
+    _task_fields,
+    slew_to_go,
+)
 from liftpath.env.types import EnvParams, pack_tasks
 
 LOADED_FROM = 2
@@ -57,7 +63,8 @@ def _along_the_way(
     at = jax.random.uniform(k_at, (p, n, 1))
     a = jnp.take_along_axis(way, leg[:, None, :, None], 1)[:, 0]
     b = jnp.take_along_axis(way, leg[:, None, :, None] + 1, 1)[:, 0]
-    step = (b - a).at[..., 0].set(wrap_angle(b[..., 0] - a[..., 0]))
+    sector = jnp.where((leg >= LOADED_FROM)[..., None], t.blocked[..., 1, :], t.blocked[..., 0, :])
+    step = (b - a).at[..., 0].set(slew_to_go(sector, a[..., 0], b[..., 0]))  # round parked cranes
     q = a + at * step
     q = q.at[..., 0].set(wrap_angle(q[..., 0]))
     moved = jax.random.uniform(k_pick, (p, 1)) < fraction
