@@ -93,6 +93,25 @@ def test_a_stage_takes_the_other_cranes_statistics_from_its_own_observations(c1)
     )
 
 
+def test_the_bound_penalty_brings_saturated_action_means_back_to_the_drives_range(c1):
+    from liftpath.learn import networks as nn
+
+    env, params = c1
+    beyond = {}
+    for coef in (0.0, 1.0):
+        config = dataclasses.replace(TINY, residual=False, bound_coef=coef, lr=0.05)
+        ppo = PPO(config, env)
+        ts = ppo.init(jax.random.PRNGKey(0), params)
+        (w, b), *rest = ts.nets["actor"][::-1]  # the last layer: every mean at +4
+        ts = ts.replace(nets=ts.nets | {"actor": [*rest[::-1], (w, b + 4.0)]})
+        update = jax.jit(ppo.update)
+        for _ in range(40):  # 80 Adam steps of about lr each
+            ts, _ = update(ts, params)
+        mean, _, _ = nn.apply(ts.nets, ts.stats, ts.obs)
+        beyond[coef] = float(np.mean(np.asarray(mean)))
+    assert beyond[1.0] < 1.5 < 3.0 < beyond[0.0]  # without it the means stay saturated
+
+
 def test_the_noise_floor_falls_linearly_between_its_two_step_counts(c1):
     env, _ = c1
     cfg = dataclasses.replace(
@@ -165,6 +184,26 @@ def test_a_short_training_on_a_reaching_task_improves_the_return(site):
     before = np.mean(np.asarray(first["return"])[:5])
     after = np.mean(np.asarray(later["return"])[-5:])
     assert after > before + 200, (before, after)
+
+
+def test_a_policy_of_the_earlier_observation_layout_loads_and_acts_as_it_did(tmp_path):
+    from liftpath.learn import networks as nn
+    from liftpath.learn.export import sample_observations
+    from liftpath.learn.policy import load_policy
+
+    config = dataclasses.replace(TINY, residual=False)
+    nets = nn.init_networks(jax.random.PRNGKey(4), 2, 37, config.hidden, -0.5)
+    stats = nn.init_stats(2, 37) | {"mean": jnp.full((2, 37), 0.1), "var": jnp.full((2, 37), 0.2)}
+    sidecar = {"format": "liftpath-policy/1", "networks": ["TowerCrane1", "TowerCrane2"]}
+    sidecar |= {"obs_size": 37, "hidden": list(config.hidden), "residual": False}
+    checkpoint.save(tmp_path / "policy.npz", {"nets": nets, "stats": stats}, sidecar)
+    grown, grown_stats, _ = load_policy(tmp_path)
+    obs = jnp.asarray(sample_observations(np.random.default_rng(0), 256))[:, None].repeat(2, 1)
+    np.testing.assert_allclose(  # the new entries reach it with zero weights
+        nn.deterministic_action(grown, grown_stats, obs),
+        nn.deterministic_action(nets, stats, obs[..., :37]),
+        atol=1e-7,
+    )
 
 
 def test_a_checkpoint_round_trips_bit_exactly(c1, tmp_path):

@@ -29,13 +29,18 @@ in C1 takes C2 and C3 observations unchanged. Every entry is scaled as below and
 | 34 | time left to the limit | control steps | / max_steps |
 | 35 | this crane's largest trolley radius | m | / 100 m |
 | 36 | this crane's jib height | m | / 100 m |
+| 37, 38 | sin, cos of the other crane's slew less this one's | - | 1 |
+| 39-41 | its hook from this mast and jib, in this jib's frame (along, across, up) | m | /100 m |
 
 The target is the pick-up point until the module is attached, then the set-down point. Entries
 28-33 give the hook-to-target vector in metres twice: the coarse one steers across the site, the
 fine one resolves the last metre (the 0.3 m release tolerance is 0.005 of entry 8 but 0.29 of
 entry 31). The time left makes the time limit part of the state, so that ending an episode there
 is a true termination (Pardo et al., "Time Limits in Reinforcement Learning", 2018). Entries 35
-and 36 tell one network shared by both cranes which crane it drives.
+and 36 tell one network shared by both cranes which crane it drives. Entries 37-41 place the
+other crane's jib and rope in this crane's own frame, where the question a parked crane asks
+(is it on my way round, and on which side) is a sign and a comparison instead of a rotation of
+world-frame angles.
 """
 
 from __future__ import annotations
@@ -43,12 +48,13 @@ from __future__ import annotations
 import chex
 import jax.numpy as jnp
 
+from liftpath.crane.kinematics import hook_position
 from liftpath.crane.params import CraneParams
 from liftpath.geometry.kernels import distance_components
 
-OBS_SIZE = 37
+OBS_SIZE = 42
 SITE_SCALE = 100.0
-OBS_LAYOUT = "liftpath-obs/2"
+OBS_LAYOUT = "liftpath-obs/3"
 """the name of the layout above, written into exported policies; a change of layout renames it"""
 OBS_ENTRIES = (
     *("sin_slew", "cos_slew", "trolley", "hook_depth"),
@@ -60,6 +66,8 @@ OBS_ENTRIES = (
     *("internal_clearance", "other_mast_along", "other_mast_across"),
     *("goal_along", "goal_across", "goal_up", "goal_along_fine", "goal_across_fine"),
     *("goal_up_fine", "time_left", "reach", "jib_height"),
+    *("other_sin_relative_slew", "other_cos_relative_slew"),
+    *("other_hook_along", "other_hook_across", "other_hook_up"),
 )
 """short names of the entries, in order"""
 
@@ -69,7 +77,10 @@ GOAL_COARSE_M = 10.0
 GOAL_FINE_M = 1.0
 """[m] scale of the fine hook-to-target entries"""
 OTHER_FROM, OTHER_TO = 16, 28
-"""the entries that describe the other crane (zero in C1)"""
+OTHER_FRAMED = 37
+"""the entries that describe the other crane (zero in C1): OTHER_FROM to OTHER_TO, and from
+OTHER_FRAMED on"""
+OTHER_ENTRIES = (*range(OTHER_FROM, OTHER_TO), *range(OTHER_FRAMED, OBS_SIZE))
 
 STEP = 0.01
 """[m] the finite-difference step of ``nearest_direction``"""
@@ -153,8 +164,11 @@ def observe(
         -1,
     )
     if n == 1:
-        theirs = jnp.zeros((1, OTHER_TO - OTHER_FROM))
-        return jnp.clip(jnp.concatenate([own, theirs, extra], -1), -1.0, 1.0)
+        theirs, framed = (
+            jnp.zeros((1, OTHER_TO - OTHER_FROM)),
+            jnp.zeros((1, OBS_SIZE - OTHER_FRAMED)),
+        )
+        return jnp.clip(jnp.concatenate([own, theirs, extra, framed], -1), -1.0, 1.0)
     other = jnp.array([1, 0])
     offset = cranes.base[other] - cranes.base
     present_other = present[other].astype(jnp.float32)
@@ -173,5 +187,20 @@ def observe(
         ],
         -1,
     )
-    theirs = theirs * present_other[:, None]
-    return jnp.clip(jnp.concatenate([own, theirs, extra], -1), -1.0, 1.0)
+    relative = phi[other] - phi
+    hook = hook_position(cranes, q)[other] - jnp.concatenate(
+        [cranes.base[:, :2], cranes.jib_z[:, None]], -1
+    )
+    framed = jnp.stack(
+        [
+            jnp.sin(relative),
+            jnp.cos(relative),
+            (hook[:, 0] * c + hook[:, 1] * s) / SITE_SCALE,
+            (hook[:, 1] * c - hook[:, 0] * s) / SITE_SCALE,
+            hook[:, 2] / SITE_SCALE,
+        ],
+        -1,
+    )
+    present_other = present_other[:, None]
+    out = jnp.concatenate([own, theirs * present_other, extra, framed * present_other], -1)
+    return jnp.clip(out, -1.0, 1.0)

@@ -27,7 +27,7 @@ import chex
 import jax
 import jax.numpy as jnp
 
-from liftpath.env.observe import OTHER_FROM, OTHER_TO
+from liftpath.env.observe import OTHER_ENTRIES
 from liftpath.learn.operator import NOISE_FLOOR, gate, scripted_prior
 
 ACTION_SIZE = 3
@@ -69,7 +69,7 @@ def init_network(
 
 def _blind_to_other_crane(layers: list) -> list:
     w, b = layers[0]
-    return [(w.at[OTHER_FROM:OTHER_TO].set(0.0), b), *layers[1:]]
+    return [(w.at[jnp.array(OTHER_ENTRIES)].set(0.0), b), *layers[1:]]
 
 
 def init_networks(

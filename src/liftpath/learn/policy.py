@@ -65,9 +65,10 @@ def load_policy(folder: str | Path) -> tuple[dict, dict, dict]:
     meta, arrays = checkpoint.read(path)
     if meta.get("format") != FORMAT:
         raise LiftpathError(f"{path}: not a {FORMAT} file")
-    if meta.get("obs_size") != OBS_SIZE:
+    size = meta.get("obs_size")
+    if size != OBS_SIZE and size not in EARLIER_LAYOUTS:
         raise LiftpathError(
-            f"{path}: the policy reads {meta.get('obs_size')} observation entries, liftpath gives "
+            f"{path}: the policy reads {size} observation entries, liftpath gives "
             f"{OBS_SIZE} ({OBS_LAYOUT}); retrain it"
         )
     n_nets = len(meta["networks"])
@@ -80,10 +81,29 @@ def load_policy(folder: str | Path) -> tuple[dict, dict, dict]:
         }
     template = {
         "nets": nn.init_networks(
-            jax.random.PRNGKey(0), n_nets, OBS_SIZE, tuple(meta["hidden"]), 0.0, prior
+            jax.random.PRNGKey(0), n_nets, size, tuple(meta["hidden"]), 0.0, prior
         ),
-        "stats": nn.init_stats(n_nets, OBS_SIZE),
+        "stats": nn.init_stats(n_nets, size),
     }
     tree = checkpoint.restore(path, template, arrays)
     tree = jax.tree_util.tree_map(jnp.asarray, tree)
-    return tree["nets"], tree["stats"], meta
+    return *_grown(tree["nets"], tree["stats"], OBS_SIZE - size), meta
+
+
+EARLIER_LAYOUTS = {37: "liftpath-obs/2"}
+"""observation sizes of earlier layouts whose entries are today's first ones: such a policy
+loads with zero weights (and zero statistics) from the entries added since, so it acts as it did"""
+
+
+def _grown(nets: dict, stats: dict, added: int) -> tuple[dict, dict]:
+    if added == 0:
+        return nets, stats
+    pad = ((0, 0), (0, added))
+
+    def first_layer(layers: list) -> list:
+        (w, b), *rest = layers
+        return [(jnp.pad(w, (*pad, (0, 0))), b), *rest]
+
+    nets = nets | {k: first_layer(nets[k]) for k in ("actor", "critic")}
+    stats = stats | {k: jnp.pad(stats[k], pad) for k in ("mean", "var")}
+    return nets, stats

@@ -81,6 +81,12 @@ class PPOConfig:
     """env steps of the stage at which the floor starts to fall"""
     floor_falls_to: int = 0
     """env steps of the stage at which it reaches ``min_log_std_final``"""
+    bound_coef: float = 0.0
+    """coefficient of a penalty on action means beyond +-``bound_soft``: the drives clip every
+    command to [-1, 1], so a mean far beyond it turns all its noise into the same command and
+    PPO loses the signal that would turn it round"""
+    bound_soft: float = 1.1
+    """where the penalty on action means begins"""
     normalize_obs: bool = True
     """normalise observations by running mean and variance (carried from stage to stage)"""
     normalize_reward: bool = True
@@ -447,13 +453,16 @@ class PPO:
         pg = -jnp.minimum(ratio * adv, jnp.clip(ratio, 1 - cfg.clip_eps, 1 + cfg.clip_eps) * adv)
         v_loss = 0.5 * (value - mb["ret"]) ** 2
         ent = masked_mean(nn.entropy(log_std))
+        beyond = jnp.sum(jax.nn.relu(jnp.abs(mean) - cfg.bound_soft) ** 2, -1)
         per_crane = masked_mean(pg) + cfg.vf_coef * masked_mean(v_loss) - cfg.ent_coef * ent
+        per_crane += cfg.bound_coef * masked_mean(beyond)
         used = jnp.sum(w, 0) > 0
         total = jnp.sum(jnp.where(used, per_crane, 0.0))
         aux = {
             "policy_loss": jnp.mean(masked_mean(pg)),
             "value_loss": jnp.mean(masked_mean(v_loss)),
             "entropy": jnp.mean(ent),
+            "mean_beyond": jnp.mean(masked_mean(beyond)),
             "approx_kl": jnp.mean(masked_mean((ratio - 1) - (logp - mb["logp"]))),
         }
         return total, aux

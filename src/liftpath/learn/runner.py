@@ -460,7 +460,11 @@ class Curriculum:
         }
         scalars = {f"{stage}/train/{k}": v for k, v in mean.items() if np.isfinite(v)}
         for k, v in metrics.items():
-            if "loss" in k or k in ("entropy", "approx_kl") or k.startswith(("gail_", "bc_")):
+            if (
+                "loss" in k
+                or k in ("entropy", "approx_kl", "mean_beyond")
+                or k.startswith(("gail_", "bc_"))
+            ):
                 scalars[f"{stage}/loss/{k}"] = float(np.asarray(v)[-1])
         if last_eval is not None:
             for k, v in last_eval.items():
