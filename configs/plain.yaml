@@ -20,9 +20,13 @@ stages:  # liftpath train --stage all --config configs/plain.yaml: C1 -> C2 -> C
   c1: {success: 0.99, max_collision: 0.0, min_env_steps: 300000, max_env_steps: 30000000}
   # C2 and C3 start from a network that already sets down within the site's tolerances:
   # widening them again costs it (C2 44.9 % held out with them, 61.3 % without; docs/training.md)
+  # C2 and C3 charge action means beyond the drives' range (bound_coef): a C1 network slews at
+  # a mean of 3-4.6 with sigma 0.37, so every sample is the same clipped command and PPO cannot
+  # learn to go the long way round the parked crane (C2: 61.3 % -> 89.1 %; docs/training.md)
   c2: {success: 0.98, max_collision: 0.02, min_env_steps: 300000, max_env_steps: 30000000,
-       corridor_radius_from_m: 0, release_distance_from_m: 0}
+       corridor_radius_from_m: 0, release_distance_from_m: 0, ppo: {bound_coef: 0.05}}
   # C3 rehearses C1 and C2 (40 % of its training lifts) so that one network keeps every stage:
   # without it seed 1's C3 policy did 18.8 % of C1 lifts, with it 87.3 % (docs/training.md)
   c3: {success: 0.95, max_collision: 0.05, min_env_steps: 300000, max_env_steps: 30000000,
-       corridor_radius_from_m: 0, release_distance_from_m: 0, rehearse: 0.4}
+       corridor_radius_from_m: 0, release_distance_from_m: 0, rehearse: 0.4,
+       ppo: {bound_coef: 0.05}}
