@@ -164,10 +164,8 @@ def observe(
         -1,
     )
     if n == 1:
-        theirs, framed = (
-            jnp.zeros((1, OTHER_TO - OTHER_FROM)),
-            jnp.zeros((1, OBS_SIZE - OTHER_FRAMED)),
-        )
+        theirs = jnp.zeros((1, OTHER_TO - OTHER_FROM))
+        framed = jnp.zeros((1, OBS_SIZE - OTHER_FRAMED))
         return jnp.clip(jnp.concatenate([own, theirs, extra, framed], -1), -1.0, 1.0)
     other = jnp.array([1, 0])
     offset = cranes.base[other] - cranes.base

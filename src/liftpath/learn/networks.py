@@ -157,8 +157,8 @@ def adopt_unseen(stats: dict, obs: chex.Array, mask: chex.Array) -> dict:
     other crane's, after C1) taken from the stage's first observations (..., n, OBS_SIZE).
 
     Merged into the carried ones instead, a constant entry such as the other crane's presence
-    would drift from C1's 0 towards C2's 1 and look varying for the whole stage, and every such
-    entry's scale would shrink by a factor ``count`` wide: the first C2 updates would see them
+    would drift from C1's 0 towards C2's 1 and look varying for the whole stage, and a varying
+    one's variance would start diluted by C1's count of zeros: the first C2 updates would see it
     blown up to the clip. The weights from entries that were always zero are still zero
     (``init_network``; no gradient reaches them), so adopting their statistics leaves the policy
     as it was.
