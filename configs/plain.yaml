@@ -6,6 +6,7 @@ mid_lift_starts: 0.5    # half the training lifts start part-way along their way
 corridor_radius_from_m: 2.5   # training corridors of 2.5 m radius at first, narrowing to the site's
 corridor_narrowed_by: 0.6     # 0.5 m by 60 % of the budget (held-out lifts: always the site's)
 release_distance_from_m: 1.0  # the release tolerance d_off too, from 1 m to the cranes' 0.3 m
+eval_episodes: 512      # a criterion met on 256 lifts (96.1 %) gave 92.5 % on 1,000 more
 ppo:
   residual: false
   normalize_reward: false   # the shaped reward has a fixed scale
@@ -27,6 +28,8 @@ stages:  # liftpath train --stage all --config configs/plain.yaml: C1 -> C2 -> C
        corridor_radius_from_m: 0, release_distance_from_m: 0, ppo: {bound_coef: 0.05}}
   # C3 rehearses C1 and C2 (40 % of its training lifts) so that one network keeps every stage:
   # without it seed 1's C3 policy did 18.8 % of C1 lifts, with it 87.3 % (docs/training.md)
-  c3: {success: 0.95, max_collision: 0.05, min_env_steps: 300000, max_env_steps: 30000000,
+  # and trains 15 M steps at least, so that the rehearsal has the time to win C1 back (after C2
+  # alone, 41 % of C1 lifts: a C3 that met its criterion in 1.3 M steps kept that)
+  c3: {success: 0.95, max_collision: 0.05, min_env_steps: 15000000, max_env_steps: 30000000,
        corridor_radius_from_m: 0, release_distance_from_m: 0, rehearse: 0.4,
        ppo: {bound_coef: 0.05}}
