@@ -2,14 +2,15 @@ import numpy as np
 import pytest
 
 from liftpath.crane.kinematics import hook_point_for, inverse_kinematics
-from liftpath.plan.certificate import Checker, certify_descent, certify_path, leg_scene
+from liftpath.plan.certificate import Checker, certify_descent, certify_path
 from liftpath.plan.lift import lift_points
+from liftpath.scene import lift_scene
 
 
 @pytest.fixture(scope="module")
 def loaded_checker(site):
     start = np.array([c.start for c in site.cranes], float)
-    return Checker(leg_scene(site, site.current_lifts, ()), start, np.array([True, False]))
+    return Checker(lift_scene(site, site.current_lifts, ()), start, np.array([True, False]))
 
 
 def _tunnel(checker, rng):
@@ -49,7 +50,7 @@ def test_certified_motions_keep_the_rules_at_every_point_in_between(loaded_check
 
 def test_the_set_down_approach_is_clear_and_the_same_move_beside_the_slot_is_not(site):
     start = np.array([c.start for c in site.cranes], float)
-    checker = Checker(leg_scene(site, site.current_lifts, ()), start, np.array([True, False]))
+    checker = Checker(lift_scene(site, site.current_lifts, ()), start, np.array([True, False]))
     pts = lift_points(site, site.cranes[0], "9578")
     assert certify_descent(checker, 0, pts.pre_place, pts.q_place, 1).ok
     crane, module = site.cranes[0], site.module("9578")

@@ -8,10 +8,10 @@ from liftpath.plan.certificate import (
     Checker,
     certify_motion,
     certify_path,
-    leg_scene,
 )
 from liftpath.plan.smooth import MIN_BLEND_S, blended, time_optimal
 from liftpath.plan.timing import time_path, unwrap_path, wrap
+from liftpath.scene import lift_scene
 
 
 def _polyline(rng, crane, n):
@@ -63,7 +63,7 @@ OVER = np.array(  # TC1 lifting its load up, across the installed storey and dow
 
 def test_the_certificate_refuses_a_timed_motion_that_cuts_a_corner_into_an_obstacle(site):
     start = np.array([c.start for c in site.cranes], float)
-    checker = Checker(leg_scene(site, site.current_lifts, ()), start, np.array([True, False]))
+    checker = Checker(lift_scene(site, site.current_lifts, ()), start, np.array([True, False]))
     crane = site.cranes[0]
     chord = OVER[0] + np.linspace(0, 1, 41)[:, None] * (OVER[-1] - OVER[0])
     assert checker.margins(0, chord).min() < 0  # straight across runs into the storey
@@ -106,7 +106,7 @@ def test_the_joint_certificate_refuses_one_crane_cutting_a_corner_while_the_othe
     from liftpath.plan.certificate import certify_joint_motion
 
     start = np.array([c.start for c in site.cranes], float)
-    checker = Checker(leg_scene(site, site.current_lifts, ()), start, np.array([True, False]))
+    checker = Checker(lift_scene(site, site.current_lifts, ()), start, np.array([True, False]))
     other = start[1] + np.linspace(0, 1, 4)[:, None] * np.array([0.3, 5.0, 2.0])  # clear of TC1
     joint = np.concatenate([OVER, other], 1)  # (4, 6): TC1 over the storey, TC2 slewing out
     scale = np.concatenate([site.cranes[0].max_speed, site.cranes[1].max_speed])

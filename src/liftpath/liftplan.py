@@ -46,7 +46,7 @@ from liftpath.crane.params import crane_params
 from liftpath.crane.parts import PART_NAMES
 from liftpath.errors import LiftpathError
 from liftpath.files import atomic_write
-from liftpath.scene import Scene, clearance, crane_pairs
+from liftpath.scene import Scene, clearance, crane_pairs, lift_scene, module_obstacle
 from liftpath.site.model import Site
 from liftpath.validation import check_format, check_schema, read_text
 
@@ -512,21 +512,32 @@ def check_plan_fits_site(site: Site, plan: LiftPlan) -> None:
                 f"cranes[{k}].id: the site has no crane {track.crane!r} "
                 f"(cranes: {', '.join(crane_ids)})"
             )
-        if track.module is None:
+        modules = lifted_modules(track)
+        if not modules:
             if track.loaded.any():
                 raise LiftpathError(f"cranes[{k}].loaded: loaded but no module is named")
             continue
-        try:
-            module = site.module(track.module)
-        except KeyError:
-            raise LiftpathError(
-                f"cranes[{k}].module: the site has no module {track.module!r}"
-            ) from None
-        if module.crane != track.crane:
-            raise LiftpathError(
-                f"cranes[{k}].module: module {module.id} is assigned to {module.crane}, "
-                f"not to {track.crane}"
-            )
+        for module_id in modules:
+            try:
+                module = site.module(module_id)
+            except KeyError:
+                raise LiftpathError(
+                    f"cranes[{k}].module: the site has no module {module_id!r}"
+                ) from None
+            if module.crane != track.crane:
+                raise LiftpathError(
+                    f"cranes[{k}].module: module {module.id} is assigned to {module.crane}, "
+                    f"not to {track.crane}"
+                )
+
+
+def lifted_modules(track: CraneTrack) -> tuple[str, ...]:
+    """The modules a track lifts, in the order of its picks (a storey plan lifts several), or
+    its ``module`` where it has no pick events."""
+    picks = tuple(e.module for e in track.events if e.kind == "pick")
+    if picks:
+        return picks
+    return () if track.module is None else (track.module,)
 
 
 def _timeline_arrays(scene: Scene, plan: LiftPlan) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -585,6 +596,67 @@ def clearance_timeline(scene: Scene, plan: LiftPlan) -> ClearanceTimeline:
         internal_ok=np.asarray(c.internal_ok, bool).T,
         min_clearance_m=rules.min_clearance_m,
         min_crane_separation_m=rules.min_crane_separation_m,
+    )
+
+
+def plan_clearance(site: Site, plan: LiftPlan) -> ClearanceTimeline:
+    """The clearance timeline of any plan on ``site``. A plan of at most one lift per crane has
+    one scene (``scene_for_plan``). A plan of several lifts per crane (a storey) has one scene
+    for each span between two events: each crane carrying the module it lifts in that span, and
+    every module set down before the span standing at its place as an obstacle."""
+    check_plan_fits_site(site, plan)
+    if all(len(lifted_modules(track)) <= 1 for track in plan.cranes):
+        return clearance_timeline(scene_for_plan(site, plan), plan)
+    t = plan_times(plan)
+    events = [e for track in plan.cranes for e in track.events]
+    bounds = np.unique([e.t for e in events])
+    span = np.searchsorted(bounds, t, side="right")
+    parts = []
+    for s in np.unique(span):
+        begins = bounds[s - 1] if s > 0 else -math.inf
+        released = [e.module for e in events if e.kind == "release" and e.t <= begins]
+        lifting = [
+            next((m for m in lifted_modules(track) if m not in released), None)
+            for track in plan.cranes
+        ]
+        extra = tuple(module_obstacle(site, m, "place") for m in released)
+        scene = lift_scene(site, tuple(lifting), extra)
+        parts.append(clearance_timeline(scene, _window(plan, lifting, t[span == s])))
+    return _joined(parts)
+
+
+def _window(plan: LiftPlan, lifting: list[str | None], t: np.ndarray) -> LiftPlan:
+    """The plan sampled at times t, each crane's track naming the module it lifts then."""
+    tracks = []
+    for track, module in zip(plan.cranes, lifting, strict=True):
+        q, loaded = sample_track(track, t)
+        tracks.append(
+            CraneTrack(track.crane, module, t, q, np.zeros_like(q), loaded & (module is not None))
+        )
+    return dataclasses.replace(plan, cranes=tuple(tracks), clearance=None)
+
+
+def _joined(parts: list[ClearanceTimeline]) -> ClearanceTimeline:
+    """Timelines of consecutive spans as one."""
+    first = parts[0]
+
+    def cat(name: str) -> np.ndarray:
+        return np.concatenate([getattr(p, name) for p in parts], -1)
+
+    def names(name: str) -> tuple:
+        rows = zip(*(getattr(p, name) for p in parts), strict=True)
+        return tuple(tuple(x for part in row for x in part) for row in rows)
+
+    return dataclasses.replace(
+        first,
+        t=cat("t"),
+        external=cat("external"),
+        nearest=names("nearest"),
+        external_part=names("external_part"),
+        external_ok=cat("external_ok"),
+        internal=cat("internal"),
+        internal_parts=names("internal_parts"),
+        internal_ok=cat("internal_ok"),
     )
 
 

@@ -14,6 +14,7 @@ the load to the module's pose there (instead of along the jib). Nothing else is 
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from dataclasses import dataclass
 
@@ -38,6 +39,9 @@ from liftpath.geometry.kernels import ROUNDING, box_distance
 from liftpath.site.model import Obstacle, Site
 
 FAR = 1.0e6
+OBSTACLE_PAD = 32
+"""obstacle counts of ``lift_scene`` are padded to a multiple of this, so that the scenes of every
+leg and every span of a plan share one compiled query"""
 """distance reported where nothing is there to measure against [m]"""
 
 
@@ -185,6 +189,39 @@ class Scene:
 
 
 _clearance_jit = jax.jit(clearance)
+
+
+def module_obstacle(site: Site, module_id: str, where: str) -> Obstacle:
+    """A module standing at its pick (``pick``) or place (``place``) pose, as an obstacle."""
+    m = site.module(module_id)
+    pose = m.pick if where == "pick" else m.place
+    x, y, z = pose.position
+    return Obstacle(
+        id=f"{m.id}@{where}",
+        kind="module",
+        center=(x, y, z + m.size[2] / 2),
+        size=m.size,
+        yaw=pose.yaw,
+    )
+
+
+def lift_scene(
+    site: Site, lifts: tuple[str | None, ...], extra: tuple[Obstacle, ...] = ()
+) -> Scene:
+    """The scene of ``site`` with its cranes lifting ``lifts`` and ``extra`` obstacles (modules
+    waiting or set down), padded with far-away boxes, which change no distance, to a multiple of
+    ``OBSTACLE_PAD``."""
+    lifts = tuple(m for m in lifts if m is not None)
+    scene = Scene.from_site(
+        dataclasses.replace(site, obstacles=site.obstacles + tuple(extra), current_lifts=lifts)
+    )
+    obstacles = np.asarray(scene.arrays.obstacles)
+    pad = -len(obstacles) % OBSTACLE_PAD
+    far = np.tile(
+        np.array([FAR / 10, FAR / 10, FAR / 10, 0.1, 0.1, 0.1, 0.0], np.float32), (pad, 1)
+    )
+    arrays = scene.arrays.replace(obstacles=jnp.asarray(np.concatenate([obstacles, far])))
+    return dataclasses.replace(scene, arrays=arrays)
 
 
 def clearance_report(scene: Scene, q: np.ndarray, loaded: np.ndarray | None = None) -> dict:

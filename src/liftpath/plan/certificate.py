@@ -28,7 +28,6 @@ everything else (the turning load's box included).
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -39,7 +38,6 @@ import numpy as np
 from liftpath.crane.parts import HOOK, LOAD, MAST, ROPE, crane_boxes, part_mask
 from liftpath.geometry.kernels import ROUNDING, box_distance
 from liftpath.scene import FAR, Scene, clearance
-from liftpath.site.model import Obstacle, Site
 
 DELTA = 0.25
 """largest displacement bound between two certificate samples [m]"""
@@ -55,42 +53,10 @@ _clearances = jax.jit(_batched)
 
 BUCKETS = (1, 256, 1024, 4096, 8192, 16384, 32768)
 """batch sizes the clearance query is compiled for (larger batches go in pieces)"""
-OBSTACLE_PAD = 32
-"""obstacle counts are padded to a multiple of this, so that every leg's scene shares one
-compiled query"""
 
 
 def _bucket(n: int) -> int:
     return next((b for b in BUCKETS if b >= n), BUCKETS[-1])
-
-
-def module_obstacle(site: Site, module_id: str, where: str) -> Obstacle:
-    """A module standing at its pick (``pick``) or place (``place``) pose, as an obstacle."""
-    m = site.module(module_id)
-    pose = m.pick if where == "pick" else m.place
-    x, y, z = pose.position
-    return Obstacle(
-        id=f"{m.id}@{where}",
-        kind="module",
-        center=(x, y, z + m.size[2] / 2),
-        size=m.size,
-        yaw=pose.yaw,
-    )
-
-
-def leg_scene(site: Site, lifts: tuple[str, ...], extra: tuple[Obstacle, ...]) -> Scene:
-    """The scene of a lift leg: the site, its cranes lifting ``lifts``, and extra obstacles
-    (padded with far-away boxes, which change no distance, to a multiple of OBSTACLE_PAD)."""
-    scene = Scene.from_site(
-        dataclasses.replace(site, obstacles=site.obstacles + extra, current_lifts=lifts)
-    )
-    obstacles = np.asarray(scene.arrays.obstacles)
-    pad = -len(obstacles) % OBSTACLE_PAD
-    far = np.tile(
-        np.array([FAR / 10, FAR / 10, FAR / 10, 0.1, 0.1, 0.1, 0.0], np.float32), (pad, 1)
-    )
-    arrays = scene.arrays.replace(obstacles=jnp.asarray(np.concatenate([obstacles, far])))
-    return dataclasses.replace(scene, arrays=arrays)
 
 
 def reach_radius(scene: Scene, k: int, loaded: bool) -> float:

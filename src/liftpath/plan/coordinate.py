@@ -29,12 +29,11 @@ from liftpath.plan.certificate import (
     Checker,
     certify_descent,
     certify_timed,
-    leg_scene,
-    module_obstacle,
     reach_radius,
 )
 from liftpath.plan.lift import LegPlanner, LiftResult, PlanConfig, lift_points, plan_lift
 from liftpath.plan.timing import Trajectory, lower_bound_time
+from liftpath.scene import lift_scene, module_obstacle
 from liftpath.site.model import Site
 
 
@@ -49,9 +48,9 @@ def _checkers(
     empty = np.zeros(n, bool)
     loaded = empty.copy()
     loaded[k] = True
-    scene_empty = leg_scene(site, lifts, waiting + set_down)
+    scene_empty = lift_scene(site, lifts, waiting + set_down)
     others = tuple(o for o in waiting if not o.id.startswith(f"{own}@"))
-    scene_loaded = leg_scene(site, lifts, others + set_down)
+    scene_loaded = lift_scene(site, lifts, others + set_down)
     return Checker(scene_empty, q_rest, empty), Checker(scene_loaded, q_rest, loaded)
 
 
@@ -154,7 +153,7 @@ def schedule_second(
 ) -> tuple[LiftResult | None, str]:
     """The second lift with waits that keep it clear of the first crane's timed trajectory."""
     first, second = results
-    scene = leg_scene(site, lifts, ())
+    scene = lift_scene(site, lifts, ())
     n = len(site.cranes)
     checker = Checker(scene, np.array([c.start for c in site.cranes], float), np.zeros(n, bool))
     radius = np.array([reach_radius(scene, k, True) for k in range(n)])

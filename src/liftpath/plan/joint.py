@@ -26,8 +26,6 @@ from liftpath.plan.certificate import (
     certify_timed,
     corridor_risk,
     displacement,
-    leg_scene,
-    module_obstacle,
     reach_radius,
 )
 from liftpath.plan.coordinate import Outcome, _timed_samples, to_lift_plan, verify, warm_up
@@ -43,6 +41,7 @@ from liftpath.plan.timing import (
     trapezoid_time,
     wrap,
 )
+from liftpath.scene import lift_scene, module_obstacle
 from liftpath.site.model import Site
 
 
@@ -267,8 +266,8 @@ def plan_joint(site: Site, modules: tuple[str, ...], config: PlanConfig) -> Outc
     pts = [lift_points(site, cranes[c], order[c]) for c in range(2)]
     start = np.array([c.start for c in site.cranes], float)
     waiting = tuple(module_obstacle(site, m, "pick") for m in order)
-    empty_scene = leg_scene(site, tuple(order), waiting)
-    loaded_scene = leg_scene(site, tuple(order), ())
+    empty_scene = lift_scene(site, tuple(order), waiting)
+    loaded_scene = lift_scene(site, tuple(order), ())
     n = len(site.cranes)
     flags = np.zeros(n, bool)
     both = flags.copy()
@@ -309,7 +308,7 @@ def plan_joint(site: Site, modules: tuple[str, ...], config: PlanConfig) -> Outc
         placed = (module_obstacle(site, order[0], "place"),) if c == 1 else ()
         checks.append(
             certify_descent(
-                Checker(leg_scene(site, tuple(order), placed), rest2, lo2),
+                Checker(lift_scene(site, tuple(order), placed), rest2, lo2),
                 idx[c],
                 pts[c].pre_place,
                 pts[c].q_place,
@@ -344,7 +343,7 @@ def plan_joint(site: Site, modules: tuple[str, ...], config: PlanConfig) -> Outc
         if path is None:
             return fail("no certified joint path within the budget")
         legs.append(_smooth_joint(problem, cranes, path))
-    timed_scene = leg_scene(site, tuple(order), ())
+    timed_scene = lift_scene(site, tuple(order), ())
     timed = Checker(timed_scene, start, flags)
     timed_radius = np.array([reach_radius(timed_scene, k, True) for k in range(n)])
     speed = sum(radius[c] * cranes[c].max_speed[0] + 2.0 for c in range(2))
