@@ -21,7 +21,7 @@ from liftpath.errors import LiftpathError
 from liftpath.files import atomic_write
 from liftpath.learn import commands as learn_commands
 from liftpath.learn.demo_commands import demos_app
-from liftpath.plan.commands import benchmark_command, plan_command
+from liftpath.plan.commands import benchmark_command, plan_command, plan_storey_command
 from liftpath.report.commands import report as report_command
 from liftpath.site.ifc_cli import site_from_ifc_command
 from liftpath.viewer.command import view as view_command
@@ -38,6 +38,7 @@ site_app.command("from-ifc")(site_from_ifc_command)
 app.command("view")(view_command)
 app.command("report")(report_command)
 app.command("plan")(plan_command)
+app.command("plan-storey")(plan_storey_command)
 app.command("benchmark")(benchmark_command)
 app.command("train")(learn_commands.train_command)
 app.command("evaluate")(learn_commands.evaluate_command)

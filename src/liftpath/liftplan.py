@@ -352,12 +352,20 @@ def _check_track(c: dict, k: int) -> None:
     if np.any(np.diff(t) <= 0):
         i = int(np.argmax(np.diff(t) <= 0)) + 1
         raise LiftpathError(f"{where}.t_s[{i}]: time stamps must increase (got {t[i]:g})")
+    carrying = None  # one module at a time: its pick, then its release; the first is `module`
     for i, e in enumerate(c["events"]):
-        if e["module"] != c["module"]:
+        expected = c["module"] if i == 0 else carrying
+        if e["kind"] == "release" or i == 0:
+            if e["module"] != expected:
+                raise LiftpathError(
+                    f"{where}.events[{i}].module: {e['module']!r} is not the module it lifts "
+                    f"now, {expected!r}"
+                )
+        elif carrying is not None and c["events"][i - 1]["kind"] == "pick":
             raise LiftpathError(
-                f"{where}.events[{i}].module: {e['module']!r} is not the crane's module "
-                f"{c['module']!r}"
+                f"{where}.events[{i}]: picks {e['module']!r} before setting {carrying!r} down"
             )
+        carrying = e["module"]
         if not t[0] - 1e-9 <= e["t_s"] <= t[-1] + 1e-9:
             raise LiftpathError(
                 f"{where}.events[{i}].t_s: {e['t_s']:g} s is outside the track "
@@ -565,9 +573,14 @@ def clearance_timeline(scene: Scene, plan: LiftPlan) -> ClearanceTimeline:
     """Re-check a plan with the clearance engine: ``Scene.query`` at every time stamp of the plan
     (all cranes at once, vmapped over time). Cranes the plan leaves out stand at their start."""
     t, q, loaded = _timeline_arrays(scene, plan)
+    size = 1 << max(int(len(t) - 1).bit_length(), 6)  # few shapes: few compilations
+    pad = size - len(t)
+    q = np.concatenate([q, np.repeat(q[-1:], pad, 0)])
+    loaded = np.concatenate([loaded, np.repeat(loaded[-1:], pad, 0)])
     c = jax.device_get(
         _clearance_over_time(scene.arrays, jnp.asarray(q, jnp.float32), jnp.asarray(loaded))
     )
+    c = jax.tree_util.tree_map(lambda x: x[: len(t)], c)
     ids = scene.crane_ids
 
     def obstacle_name(k: int, index: int) -> str:
@@ -600,18 +613,28 @@ def clearance_timeline(scene: Scene, plan: LiftPlan) -> ClearanceTimeline:
 
 
 def plan_clearance(site: Site, plan: LiftPlan) -> ClearanceTimeline:
-    """The clearance timeline of any plan on ``site``. A plan of at most one lift per crane has
-    one scene (``scene_for_plan``). A plan of several lifts per crane (a storey) has one scene
-    for each span between two events: each crane carrying the module it lifts in that span, and
-    every module set down before the span standing at its place as an obstacle."""
+    """The clearance timeline of any plan on ``site``: of one scene (``scene_for_plan``) for a
+    plan of at most one lift per crane, else joined from the spans of ``plan_spans``."""
+    spans = plan_spans(site, plan)
+    if len(spans) == 1:
+        return clearance_timeline(*spans[0])
+    return _joined([clearance_timeline(scene, window) for scene, window in spans])
+
+
+def plan_spans(site: Site, plan: LiftPlan) -> list[tuple[Scene, LiftPlan]]:
+    """The plan cut where its scene changes, as (scene, the plan over that span) in time order.
+    A plan of at most one lift per crane is one span (``scene_for_plan``). A plan of several
+    lifts per crane (a storey) has a span between every two events: each crane carrying the
+    module it lifts in that span, every module set down before it standing at its place as an
+    obstacle."""
     check_plan_fits_site(site, plan)
     if all(len(lifted_modules(track)) <= 1 for track in plan.cranes):
-        return clearance_timeline(scene_for_plan(site, plan), plan)
+        return [(scene_for_plan(site, plan), plan)]
     t = plan_times(plan)
     events = [e for track in plan.cranes for e in track.events]
     bounds = np.unique([e.t for e in events])
     span = np.searchsorted(bounds, t, side="right")
-    parts = []
+    spans = []
     for s in np.unique(span):
         begins = bounds[s - 1] if s > 0 else -math.inf
         released = [e.module for e in events if e.kind == "release" and e.t <= begins]
@@ -620,9 +643,10 @@ def plan_clearance(site: Site, plan: LiftPlan) -> ClearanceTimeline:
             for track in plan.cranes
         ]
         extra = tuple(module_obstacle(site, m, "place") for m in released)
-        scene = lift_scene(site, tuple(lifting), extra)
-        parts.append(clearance_timeline(scene, _window(plan, lifting, t[span == s])))
-    return _joined(parts)
+        spans.append(
+            (lift_scene(site, tuple(lifting), extra), _window(plan, lifting, t[span == s]))
+        )
+    return spans
 
 
 def _window(plan: LiftPlan, lifting: list[str | None], t: np.ndarray) -> LiftPlan:

@@ -157,3 +157,71 @@ def benchmark_command(
     json_path, md_path = write_benchmark(result, out)
     typer.echo("\n".join(markdown_table(result["rows"])))
     typer.echo(f"wrote {md_path} and {json_path}")
+
+
+STOREY_METHODS = ("astar", "rrtstar", "ga")
+
+
+def plan_storey_command(
+    site_file: SiteArg = None,
+    storey: Annotated[
+        int | None, typer.Option(help="storey to plan; that of the site's current lifts")
+    ] = None,
+    method: Annotated[str, typer.Option(help="leg planner: astar, rrtstar or ga")] = "astar",
+    output: Annotated[Path, typer.Option("-o", "--output", help="plan file to write")] = Path(
+        "storey.plan.json"
+    ),
+    budget: Annotated[float, typer.Option(help="planning budget per lift [s]")] = 5.0,
+    seed: Annotated[int, typer.Option(help="seed of the sampling planners and the GA")] = 0,
+) -> None:
+    """Plan every module of a storey, both cranes at once and sequenced, into one liftpath-plan/1
+    plan (exit 1 if a lift cannot be planned; nothing is written then)."""
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from liftpath.liftplan import save_plan
+    from liftpath.plan.lift import PlanConfig
+    from liftpath.plan.methods import leg_planner
+    from liftpath.plan.storey import plan_storey, storey_modules
+
+    if method not in STOREY_METHODS:
+        hint = " (rl plans single lifts until the learned policies land)" if method == "rl" else ""
+        raise LiftpathError(
+            f"--method: plan-storey plans with {', '.join(STOREY_METHODS)}, not {method!r}{hint}"
+        )
+    if not budget > 0:
+        raise LiftpathError(f"--budget: must be positive, got {budget:g}")
+    site = _site(site_file)
+    storey, modules = storey_modules(site, storey)
+    progress = Progress(
+        TextColumn(f"[bold]storey {storey} · {method}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("lifts · {task.description}"),
+        TimeElapsedColumn(),
+        console=Console(stderr=True),
+    )
+    config = PlanConfig(budget_s=budget, seed=seed)
+    with progress:
+        task = progress.add_task("compiling", total=len(modules))
+        out = plan_storey(
+            site,
+            storey,
+            leg_planner(method),
+            config,
+            method,
+            progress=lambda done, _, m: progress.update(task, completed=done, description=m),
+        )
+    if not out.ok:
+        typer.echo(f"plan-storey: storey {storey} not planned: {out.reason}")
+        raise typer.Exit(1)
+    plan = dataclasses.replace(out.plan, metrics=out.plan.metrics | {"budget_s": budget})
+    save_plan(plan, output)
+    m = plan.metrics
+    typer.echo(
+        f"wrote {output}: {method} planned storey {storey}, {m['modules']} modules, in "
+        f"{m['planning_time_s']:.1f} s; makespan {m['makespan_s']:.1f} s, "
+        f"{m['makespan_ratio']:.2f}x its lower bound {m['makespan_lower_bound_s']:.1f} s; "
+        f"least clearances {m['min_external_clearance_m']:.2f} m (set-downs included) and "
+        f"{m['min_internal_clearance_m']:.2f} m between the cranes; {m['violations']} violations"
+    )

@@ -117,6 +117,14 @@ def _ga() -> LegPlanner:
     return plan_ga
 
 
+LEG_PLANNERS = {"astar": _astar, "rrtstar": _rrt, "ga": _ga}
+
+
+def leg_planner(name: str) -> LegPlanner:
+    """The leg planner of a classical method (astar, rrtstar or ga)."""
+    return LEG_PLANNERS[name]()
+
+
 METHODS["astar"] = _classical("astar", _astar)
 METHODS["rrtstar"] = _classical("rrtstar", _rrt, rrt_planner="rrtstar")
 METHODS["rrtconnect"] = _classical("rrtconnect", _rrt, rrt_planner="rrtconnect")

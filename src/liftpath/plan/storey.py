@@ -36,10 +36,10 @@ import numpy as np
 
 from liftpath.errors import LiftpathError
 from liftpath.liftplan import CraneTrack, Event, LiftPlan, plan_clearance
-from liftpath.plan.certificate import Checker, certify_timed, reach_radius
+from liftpath.plan.certificate import Checker, certify_path, certify_timed, reach_radius
 from liftpath.plan.coordinate import warm_up
 from liftpath.plan.lift import LegPlanner, LiftResult, PlanConfig, lift_points, plan_lift
-from liftpath.plan.timing import lower_bound_time
+from liftpath.plan.timing import Chain, Trajectory, lower_bound_time, time_path
 from liftpath.scene import lift_scene, module_obstacle
 from liftpath.site.model import Module, Obstacle, Site
 
@@ -266,15 +266,24 @@ def plan_storey(
     plan = storey_plan(site, work, method, storey)
     timeline = plan_clearance(site, plan)
     spent = time.perf_counter() - t0
-    if not (timeline.external_ok.all() and timeline.internal_ok.all()):
-        i = int(
-            np.argwhere(~np.concatenate([timeline.external_ok, timeline.internal_ok]).all(0))[0, 0]
-        )
+    broken = ~np.concatenate([timeline.external_ok, timeline.internal_ok]).all(0)
+    if broken.any():
+        when = timeline.t[np.argmax(broken)]
         return StoreyOutcome(
-            None, planned, f"the clearance timeline breaks a rule at t={timeline.t[i]:.1f} s", spent
+            None, planned, f"the clearance timeline breaks a rule at t={when:.1f} s", spent
         )
-    plan = dataclasses.replace(plan, clearance=timeline)
-    return StoreyOutcome(plan, planned, "", spent)
+    metrics = plan.metrics | {
+        "planning_time_s": spent,
+        "min_external_clearance_m": float(timeline.external.min()),
+        "min_internal_clearance_m": float(timeline.internal.min())
+        if timeline.internal.size
+        else None,
+        "violations": int(broken.sum()),
+        "rules_ok": True,
+    }
+    return StoreyOutcome(
+        dataclasses.replace(plan, metrics=metrics, clearance=timeline), planned, "", spent
+    )
 
 
 def _scenes(
@@ -317,9 +326,15 @@ def _plan_next(
         Checker(lift_scene(site, _by_crane(site, lifts_l), extra_l), rest, loaded),
     )
     cfg = dataclasses.replace(config, seed=config.seed + 7919 * n_done)
-    result = plan_lift(site, crane.k, module, crane.pose, checkers, planner, cfg)
+    rise = _rise(site, crane, checkers[0])
+    if isinstance(rise, str):
+        return None, f"({c.id}) {rise}"
+    q_from = crane.pose if rise is None else rise.waypoints[-1]
+    result = plan_lift(site, crane.k, module, q_from, checkers, planner, cfg)
     if not result.ok:
         return None, f"({c.id}) {result.reason}"
+    if rise is not None:
+        result = _after(rise, result)
     pts = lift_points(site, c, module)
     bound = lower_bound_time(c, crane.pose, pts.q_pick, pts.q_place)
     lift = StoreyLift(result, len(crane.lifts), crane.free_at, crane.free_at, bound)
@@ -329,6 +344,32 @@ def _plan_next(
     timed, reason = _wait_for(site, lift, crane, other, config)
     result.planning_time_s += time.perf_counter() - t_timing
     return timed, reason
+
+
+def _rise(site: Site, crane: CraneWork, checker: Checker) -> Trajectory | str | None:
+    """The empty hook's vertical rise out of the last set-down to the height it came in at, as
+    crane operators do before they slew away (None before the first lift; why not if it breaks a
+    rule)."""
+    if not crane.lifts:
+        return None
+    pts = lift_points(site, site.cranes[crane.k], crane.lifts[-1].result.module)
+    up = np.stack([crane.pose, pts.pre_place])
+    cert = certify_path(checker, crane.k, up)
+    if not cert.ok:
+        return f"the rise out of the last set-down: {cert.reason}"
+    return time_path(site.cranes[crane.k], up)
+
+
+def _after(rise: Trajectory, result: LiftResult) -> LiftResult:
+    """The lift with the rise before it."""
+    traj = result.trajectory
+    chain = Chain((rise, *traj.parts), traj.v_max, traj.a_max)
+    return dataclasses.replace(
+        result,
+        trajectory=chain,
+        t_pick=result.t_pick + rise.duration,
+        t_release=result.t_release + rise.duration,
+    )
 
 
 def _by_crane(site: Site, modules: tuple[str | None, ...]) -> tuple[str | None, ...]:

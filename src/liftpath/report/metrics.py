@@ -326,3 +326,67 @@ def corridor_timeline(scene: Scene, plan: LiftPlan, t: np.ndarray) -> np.ndarray
 
     flags = np.asarray(jax.vmap(inside)(jnp.asarray(q, jnp.float32)), bool)
     return (flags & loaded).T
+
+
+# A STOREY: SEVERAL LIFTS A CRANE
+
+
+@dataclass(frozen=True)
+class Cycle:
+    """One lift of a storey on the plan's clock [s]: the crane comes free (its last set-down, or
+    the plan's start), waits, sets off, picks the module and sets it down."""
+
+    crane: str
+    module: str
+    free_s: float
+    start_s: float
+    pick_s: float
+    release_s: float
+    lower_bound_s: float
+
+
+def storey_cycles(site: Site, track: CraneTrack) -> list[Cycle]:
+    """A track's lifts as cycles, from its events and its motion: a crane that stands still
+    after coming free is waiting (for the other crane)."""
+    crane = site.crane(track.crane)
+    moving = np.r_[np.any(np.abs(np.diff(track.q, axis=0)) > 1e-6, 1), False]
+    picks = [e for e in track.events if e.kind == "pick"]
+    releases = {e.module: e.t for e in track.events if e.kind == "release"}
+    cycles, free, q_from = [], float(track.t[0]), np.asarray(track.q[0], float)
+    for pick in picks:
+        after = np.flatnonzero(moving & (track.t >= free - 1e-9))
+        start = float(track.t[after[0]]) if len(after) else free
+        release = releases.get(pick.module, float(track.t[-1]))
+        module = site.module(pick.module)
+        q_pick = inverse_kinematics(crane, hook_point_for(crane, module, module.pick))
+        q_place = inverse_kinematics(crane, hook_point_for(crane, module, module.place))
+        bound = _lower_bound_time(crane, q_from, q_pick, q_place)
+        cycles.append(Cycle(track.crane, pick.module, free, start, pick.t, release, bound))
+        free, q_from = release, q_place
+    return cycles
+
+
+def storey_summary(site: Site, plan: LiftPlan) -> dict:
+    """The storey's makespan, its lower bound (per crane the sum of its lifts' lower bounds, the
+    larger of the cranes'), and each crane's busy, waiting and idle time [s]."""
+    cycles = {track.crane: storey_cycles(site, track) for track in plan.cranes}
+    makespan = max((c[-1].release_s for c in cycles.values() if c), default=0.0)
+    cranes = {}
+    for crane, own in cycles.items():
+        busy = sum(c.release_s - c.start_s for c in own)
+        waiting = sum(c.start_s - c.free_s for c in own)
+        cranes[crane] = {
+            "lifts": len(own),
+            "busy_s": busy,
+            "waiting_s": waiting,
+            "idle_s": makespan - busy - waiting,
+            "lower_bound_s": sum(c.lower_bound_s for c in own),
+        }
+    bound = max((c["lower_bound_s"] for c in cranes.values()), default=0.0)
+    return {
+        "modules": sum(len(c) for c in cycles.values()),
+        "makespan_s": makespan,
+        "makespan_lower_bound_s": bound,
+        "makespan_ratio": makespan / bound if bound > 0 else None,
+        "cranes": cranes,
+    }

@@ -26,7 +26,7 @@ from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
 from liftpath.crane.kinematics import hook_point_for
 from liftpath.liftplan import ClearanceTimeline, CraneTrack, LiftPlan
-from liftpath.report.metrics import hook_points, lift_span
+from liftpath.report.metrics import hook_points, lift_span, storey_cycles
 from liftpath.site.model import Module, Obstacle, Pose, Site
 
 CRANE_COLOURS = ("#e09a00", "#d2451b", "#1e88e5", "#8e24aa")
@@ -485,4 +485,53 @@ def clearance_figure(
             bbox_to_anchor=(1.01, 1.0),
         )
     axes[-1].set_xlabel("time [s]")
+    return fig
+
+
+WAIT_COLOUR = "#b0bec5"
+
+
+def gantt_figure(site: Site, plan: LiftPlan) -> Figure:
+    """A storey's Gantt chart: one row per crane, each lift a bar from setting off to the pick
+    (light) and from the pick to the set-down (strong, labelled with the module), waits grey."""
+    cycles = {track.crane: storey_cycles(site, track) for track in plan.cranes}
+    fig = Figure(figsize=(12.8, 1.2 + 0.9 * len(cycles)), layout="constrained")
+    ax = fig.subplots()
+    for row, (crane, own) in enumerate(cycles.items()):
+        colour = crane_colour(site, crane)
+        for c in own:
+            bars = [
+                ((c.free_s, c.start_s - c.free_s), WAIT_COLOUR, None),
+                ((c.start_s, c.pick_s - c.start_s), colour, 0.35),
+                ((c.pick_s, c.release_s - c.pick_s), colour, 1.0),
+            ]
+            for (x, width), face, alpha in bars:
+                if width > 1e-6:
+                    ax.broken_barh([(x, width)], (row - 0.35, 0.7), color=face, alpha=alpha)
+            ax.text(
+                0.5 * (c.pick_s + c.release_s),
+                row,
+                c.module,
+                ha="center",
+                va="center",
+                fontsize=7,
+                rotation=90 if c.release_s - c.pick_s < 40 else 0,
+            )
+    ax.set_yticks(range(len(cycles)), list(cycles))
+    ax.invert_yaxis()
+    ax.set_xlabel("time [s]")
+    ax.set_xlim(0.0, max([c[-1].release_s for c in cycles.values() if c] + [1.0]))
+    ax.grid(axis="x", alpha=0.3)
+    ax.legend(
+        handles=[
+            Patch(color="#78909c", alpha=0.35, label="to the pick"),
+            Patch(color="#78909c", label="carrying the module to its set-down"),
+            Patch(color=WAIT_COLOUR, label="waiting for the other crane"),
+        ],
+        loc="upper center",
+        bbox_to_anchor=(0.5, -0.25),
+        ncols=3,
+        frameon=False,
+    )
+    fig.suptitle(f"{plan.site}: the storey's lifts", fontsize=13)
     return fig
