@@ -182,7 +182,7 @@ def plan_storey_command(
     from liftpath.liftplan import save_plan
     from liftpath.plan.lift import PlanConfig
     from liftpath.plan.methods import leg_planner
-    from liftpath.plan.storey import plan_storey, storey_modules
+    from liftpath.plan.storey import check_places, plan_storey, storey_modules
 
     if method not in STOREY_METHODS:
         hint = " (rl plans single lifts until the learned policies land)" if method == "rl" else ""
@@ -193,6 +193,7 @@ def plan_storey_command(
         raise LiftpathError(f"--budget: must be positive, got {budget:g}")
     site = _site(site_file)
     storey, modules = storey_modules(site, storey)
+    check_places(site, modules)  # bad input fails before any planning
     progress = Progress(
         TextColumn(f"[bold]storey {storey} · {method}"),
         BarColumn(),

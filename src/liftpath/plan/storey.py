@@ -190,13 +190,10 @@ def far_side_first(site: Site, modules: list[Module]) -> dict[str, tuple[str, ..
 
 
 def check_places(site: Site, modules: list[Module]) -> None:
-    """LiftpathError naming the first module whose place is taken (by an obstacle or by another
-    module of the storey) or that its crane cannot reach."""
+    """LiftpathError naming the first module whose place is taken, by an obstacle or by another
+    module of the storey (a site file's modules out of their cranes' reach are refused when it
+    is read)."""
     for i, m in enumerate(modules):
-        try:
-            crane = site.crane(m.crane)
-        except KeyError:
-            raise LiftpathError(f"module {m.id}: the site has no crane {m.crane!r}") from None
         box = module_obstacle(site, m.id, "place")
         for o in site.obstacles:
             if _overlap(box, o):
@@ -204,15 +201,6 @@ def check_places(site: Site, modules: list[Module]) -> None:
         for other in modules[:i]:
             if _overlap(box, module_obstacle(site, other.id, "place")):
                 raise LiftpathError(f"module {m.id}: its place overlaps module {other.id}'s")
-        for where in ("pick", "place"):
-            pose = getattr(m, where)
-            radius = float(np.hypot(*np.subtract(pose.position[:2], crane.base[:2])))
-            lo, hi = crane.trolley_range
-            if not lo - 1e-6 <= radius <= hi + 1e-6:
-                raise LiftpathError(
-                    f"module {m.id}: its {where} point is {radius:.1f} m from {crane.id}'s mast, "
-                    f"out of its reach ({lo:.1f}-{hi:.1f} m)"
-                )
 
 
 def _overlap(a: Obstacle, b: Obstacle) -> bool:
@@ -490,7 +478,7 @@ def storey_metrics(site: Site, work: list[CraneWork], storey: int) -> dict:
             "lifts": len(w.lifts),
             "busy_s": busy,
             "waiting_s": waiting,
-            "idle_s": makespan - busy - waiting,
+            "idle_s": max(0.0, makespan - busy - waiting),
             "lower_bound_s": sum(x.lower_bound_s for x in w.lifts),
         }
     bound = max((c["lower_bound_s"] for c in cranes.values()), default=0.0)

@@ -8,9 +8,11 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from liftpath.errors import LiftpathError
 from liftpath.files import atomic_write
-from liftpath.liftplan import LiftPlan, check_plan_fits_site, clearance_timeline, scene_for_plan
+from liftpath.liftplan import LiftPlan, check_plan_fits_site, plan_clearance, plan_spans, plan_times
 from liftpath.report.html import FigureSpec, report_page
 from liftpath.report.metrics import Summary, corridor_timeline, summarize
 from liftpath.site.model import Site
@@ -69,6 +71,26 @@ def figure_specs(shielded: bool) -> tuple[FigureSpec, ...]:
     )
 
 
+def gantt_spec(storey: dict) -> FigureSpec:
+    """The storey's Gantt chart, its caption carrying the storey's figures."""
+    ratio = storey["makespan_ratio"]
+    cranes = "; ".join(
+        f"{crane}: {c['lifts']} lifts, busy {c['busy_s']:.0f} s, waiting {c['waiting_s']:.0f} s, "
+        f"idle {c['idle_s']:.0f} s, lower bound {c['lower_bound_s']:.0f} s"
+        for crane, c in storey["cranes"].items()
+    )
+    return FigureSpec(
+        "gantt.png",
+        "The storey's lifts",
+        f"{storey['modules']} modules in {storey['makespan_s']:.1f} s, "
+        f"{'-' if ratio is None else f'{ratio:.2f}x'} the makespan's lower bound of "
+        f"{storey['makespan_lower_bound_s']:.1f} s (per crane the sum of its lifts' lower bounds, "
+        f"each from its last set-down, the larger of the cranes'). {cranes}. Light bars: the "
+        "crane on its way to the pick; strong bars: carrying the module, labelled, to its "
+        "set-down; grey: waiting for the other crane to pass.",
+    )
+
+
 @dataclass(frozen=True)
 class Report:
     """A rendered report: file name -> bytes, the summary, and the page."""
@@ -83,9 +105,14 @@ def build_report(site: Site, plan: LiftPlan, source: str = "") -> Report:
     from liftpath.report import plots
 
     check_plan_fits_site(site, plan)
-    scene = scene_for_plan(site, plan)
-    timeline = clearance_timeline(scene, plan)
-    corridor = corridor_timeline(scene, plan, timeline.t)
+    timeline = plan_clearance(site, plan)
+    corridor = np.concatenate(
+        [
+            corridor_timeline(scene, span, plan_times(span))
+            for scene, span in plan_spans(site, plan)
+        ],
+        -1,
+    )
     summary = summarize(site, plan, timeline, corridor)
     figures = {
         "paths.png": plots.paths_figure(site, plan),
@@ -93,8 +120,11 @@ def build_report(site: Site, plan: LiftPlan, source: str = "") -> Report:
         "actions.png": plots.actions_figure(site, plan),
         "clearance.png": plots.clearance_figure(site, plan, timeline, corridor),
     }
-    images = {name: plots.png(fig) for name, fig in figures.items()}
     specs = figure_specs(summary.shielded)
+    if summary.storey is not None:
+        figures["gantt.png"] = plots.gantt_figure(site, plan)
+        specs = (gantt_spec(summary.storey), *specs)
+    images = {name: plots.png(fig) for name, fig in figures.items()}
     page = report_page(summary, [(spec, images[spec.file]) for spec in specs], source)
     files = dict(images)
     files["summary.json"] = (json.dumps(summary.to_dict(), indent=2) + "\n").encode()

@@ -35,7 +35,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from liftpath.crane.kinematics import forward_kinematics, hook_point_for, inverse_kinematics
-from liftpath.liftplan import ClearanceTimeline, CraneTrack, LiftPlan, sample_track
+from liftpath.liftplan import ClearanceTimeline, CraneTrack, LiftPlan, lifted_modules, sample_track
 from liftpath.scene import Scene
 from liftpath.site.model import Crane, Site
 
@@ -150,6 +150,9 @@ class Summary:
     shield_interventions: int | None = None
     """the plan's ``metrics["shield_interventions"]``: steps at which the shield changed any
     crane's command (None where the plan does not say)"""
+    storey: dict | None = None
+    """a plan of several lifts a crane: ``storey_summary`` (makespan, its lower bound, each
+    crane's busy, waiting and idle time)"""
 
     @property
     def shielded(self) -> bool:
@@ -175,6 +178,8 @@ class Summary:
         data = {**asdict(self), "cranes": [crane(c) for c in self.cranes], "pass": self.passes}
         if self.shield_interventions is None:
             del data["shield_interventions"]
+        if self.storey is None:
+            del data["storey"]
         return data
 
 
@@ -187,6 +192,13 @@ def control_effort(track: CraneTrack) -> float:
     """Σ action² Δt over the track's steps and axes [s]."""
     dt = np.diff(track.t)
     return float(np.sum(np.square(track.action[:-1]).sum(-1) * dt))
+
+
+def _carrying(track: CraneTrack, module: str) -> np.ndarray:
+    """(T,) the stamps from module's pick to its release."""
+    times = {e.kind: e.t for e in track.events if e.module == module}
+    pick, release = times.get("pick", np.inf), times.get("release", np.inf)
+    return (track.t >= pick - 1e-9) & (track.t < release - 1e-9)
 
 
 def hoist_work(mass_kg: float, hooks: np.ndarray, loaded: np.ndarray) -> float:
@@ -213,8 +225,12 @@ def _crane_summary(
     span = lift_span(track)
     end = span[1] if span is not None else float(track.t[-1])
     duration = end - float(track.t[0])
-    configs = lift_configurations(site, track)
-    bound = None if configs is None else _lower_bound_time(crane, track.q[0], *configs)
+    modules = lifted_modules(track)
+    if len(modules) > 1:  # a storey: every lift's bound, each from the last set-down
+        bound = sum(c.lower_bound_s for c in storey_cycles(site, track))
+    else:
+        configs = lift_configurations(site, track)
+        bound = None if configs is None else _lower_bound_time(crane, track.q[0], *configs)
     k = tl.crane_ids.index(track.crane)
     pairs = [p for p, pair in enumerate(tl.pairs) if track.crane in pair]
     min_ext = min_out = min_int = None
@@ -229,10 +245,13 @@ def _crane_summary(
             min_int = float(tl.internal[pairs][:, idx].min())
         on = (track.t >= span[0] - 1e-9) & (track.t <= span[1] + 1e-9)
         loaded_path = path_length(hooks[on])
-        work = hoist_work(site.module(track.module).mass, hooks, track.loaded)
+        work = sum(
+            hoist_work(site.module(m).mass, hooks, track.loaded & _carrying(track, m))
+            for m in modules
+        )
     return CraneSummary(
         crane=track.crane,
-        module=track.module,
+        module=track.module if len(modules) <= 1 else f"{len(modules)} modules",
         duration_s=duration,
         lower_bound_s=bound,
         ratio=None if not bound else duration / bound,
@@ -295,6 +314,11 @@ def summarize(
         cranes=tuple(_crane_summary(site, track, timeline, corridor) for track in plan.cranes),
         stored_timeline=compare_timelines(plan.clearance, timeline),
         shield_interventions=_shield_interventions(plan),
+        storey=(
+            storey_summary(site, plan)
+            if any(len(lifted_modules(t)) > 1 for t in plan.cranes)
+            else None
+        ),
     )
 
 
@@ -379,7 +403,7 @@ def storey_summary(site: Site, plan: LiftPlan) -> dict:
             "lifts": len(own),
             "busy_s": busy,
             "waiting_s": waiting,
-            "idle_s": makespan - busy - waiting,
+            "idle_s": max(0.0, makespan - busy - waiting),
             "lower_bound_s": sum(c.lower_bound_s for c in own),
         }
     bound = max((c["lower_bound_s"] for c in cranes.values()), default=0.0)

@@ -25,7 +25,7 @@ from matplotlib.ticker import FuncFormatter, NullFormatter
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
 from liftpath.crane.kinematics import hook_point_for
-from liftpath.liftplan import ClearanceTimeline, CraneTrack, LiftPlan
+from liftpath.liftplan import ClearanceTimeline, CraneTrack, LiftPlan, lifted_modules
 from liftpath.report.metrics import hook_points, lift_span, storey_cycles
 from liftpath.site.model import Module, Obstacle, Pose, Site
 
@@ -61,6 +61,9 @@ def png(fig: Figure) -> bytes:
 
 
 def _title(track: CraneTrack) -> str:
+    modules = lifted_modules(track)
+    if len(modules) > 1:
+        return f"{track.crane}: {len(modules)} modules, {modules[0]} first"
     return f"{track.crane}: module {track.module}" if track.module else f"{track.crane} (no lift)"
 
 

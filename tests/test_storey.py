@@ -1,0 +1,160 @@
+"""The whole storey: every module lifted by both cranes, sequenced, in one plan."""
+
+import contextlib
+import dataclasses
+import io
+import json
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import run_cli
+from liftpath.errors import LiftpathError
+from liftpath.liftplan import lifted_modules, load_plan, plan_clearance, plan_to_dict
+from liftpath.plan.storey import far_side_first, storey_modules
+from liftpath.report.build import build_report
+from liftpath.report.metrics import storey_summary
+from liftpath.site.io import save_site
+from liftpath.site.model import Pose
+
+SMALL = ("M07-N00", "M07-N01", "M07-S18", "M07-N18")
+"""two modules a crane, each crane's second beside or across from its first"""
+
+
+def _storey_of(site, keep):
+    modules = tuple(m for m in site.modules if m.storey != 7 or m.id in keep)
+    return dataclasses.replace(site, modules=modules, current_lifts=())
+
+
+@pytest.fixture(scope="module")
+def small(site, tmp_path_factory):
+    """``liftpath plan-storey`` on the case study's storey 7 cut to four modules: the site, the
+    plan file and what the command printed."""
+    folder = tmp_path_factory.mktemp("storey")
+    small_site = _storey_of(site, SMALL)
+    site_file = save_site(small_site, folder / "site.json")
+    plan_file = folder / "storey.plan.json"
+    out = io.StringIO()
+    args = [str(site_file), "--storey", "7", "--budget", "30", "-o", str(plan_file)]
+    with pytest.MonkeyPatch.context() as mp, contextlib.redirect_stdout(out):
+        mp.setattr(sys, "argv", ["liftpath", "plan-storey", *args])
+        from liftpath.cli import main
+
+        try:
+            main()
+            code = 0
+        except SystemExit as e:
+            code = e.code or 0
+    assert code == 0, out.getvalue()
+    return small_site, load_plan(plan_file), out.getvalue()
+
+
+def test_each_crane_sets_its_far_side_first(site):
+    _, modules = storey_modules(site, None)
+    order = far_side_first(site, modules)
+    assert order["TC1"][0] == "M07-N00" and order["TC2"][0] == "M07-S18"
+    for crane, sequence in order.items():
+        assert sorted(sequence) == sorted(m.id for m in modules if m.crane == crane)
+        reach = [
+            np.hypot(*np.subtract(site.module(m).place.position, site.module(m).pick.position)[:2])
+            for m in sequence
+        ]
+        assert np.all(np.diff(reach) <= 0.5), (crane, sequence)
+
+
+def test_the_storey_sets_every_module_in_its_order_and_keeps_both_rules(small):
+    site, plan, printed = small
+    assert "4 modules" in printed and "0 violations" in printed
+    order = far_side_first(site, storey_modules(site, 7)[1])
+    for track in plan.cranes:
+        assert lifted_modules(track) == order[track.crane]
+        kinds = [e.kind for e in track.events]
+        assert kinds == ["pick", "release"] * len(order[track.crane])
+        times = [e.t for e in track.events]
+        assert np.all(np.diff(times) > 0)
+    m = plan.metrics
+    assert m["modules"] == 4 and m["violations"] == 0
+    assert m["makespan_s"] >= m["makespan_lower_bound_s"] > 0
+    timeline = plan_clearance(site, plan)
+    assert timeline.external_ok.all() and timeline.internal_ok.all()
+    assert timeline.internal.min() >= site.rules.min_crane_separation_m
+
+
+def test_a_set_module_is_an_obstacle_to_the_lifts_after_it(small):
+    site, plan, _ = small
+    timeline = plan_clearance(site, plan)
+    first = plan.track("TC1").events[1]  # TC1 sets M07-N00 down, then sets M07-N01 beside it
+    k = timeline.crane_ids.index("TC1")
+    nearest = np.array(timeline.nearest[k])
+    assert f"{first.module}@place" not in nearest[timeline.t < first.t]
+    assert f"{first.module}@place" in nearest[timeline.t > first.t]
+
+
+def test_the_report_recomputes_the_storeys_figures_from_the_tracks(small):
+    site, plan, _ = small
+    recomputed = storey_summary(site, plan)
+    for key in ("makespan_s", "makespan_lower_bound_s"):
+        assert recomputed[key] == pytest.approx(plan.metrics[key], abs=0.01)
+    for crane, c in plan.metrics["cranes"].items():
+        for key in ("busy_s", "waiting_s", "lower_bound_s"):
+            assert recomputed["cranes"][crane][key] == pytest.approx(c[key], abs=0.6)
+    report = build_report(site, plan)
+    assert "gantt.png" in report.files and report.summary.passes
+    assert json.loads(report.files["summary.json"])["storey"]["modules"] == 4
+
+
+def test_a_plan_file_must_set_a_module_down_before_the_next_pick(small, tmp_path):
+    _, plan, _ = small
+    data = plan_to_dict(plan)
+    events = data["cranes"][0]["events"]
+    events[1], events[2] = events[2], events[1]  # pick, pick, release, release
+    events[1]["t_s"], events[2]["t_s"] = events[2]["t_s"], events[1]["t_s"]
+    path = tmp_path / "bad.plan.json"
+    path.write_text(json.dumps(data))
+    with pytest.raises(LiftpathError, match=r"events\[\d\]"):
+        load_plan(path)
+
+
+def _moved(site, module_id, **poses):
+    return dataclasses.replace(
+        site,
+        modules=tuple(
+            dataclasses.replace(m, **poses) if m.id == module_id else m for m in site.modules
+        ),
+    )
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (lambda s: s, "--storey 99: the site has no module to lift there"),
+        (
+            lambda s: _moved(s, "M07-N01", place=s.module("M07-N00").place),
+            "module M07-N01: its place overlaps module M07-N00's",
+        ),
+        (
+            lambda s: _moved(s, "M07-N01", place=Pose((-14.6, -5.0, 18.6))),
+            "module M07-N01: its place is occupied by M07-S05",
+        ),
+        (
+            lambda s: _moved(s, "M07-S18", place=Pose((200.0, 0.0, 18.6))),
+            "modules[0].place: crane TC2 cannot reach",
+        ),
+    ],
+)
+def test_bad_storeys_get_one_line_naming_what_is_wrong(
+    site, tmp_path, monkeypatch, capsys, change, message
+):
+    path = save_site(change(_storey_of(site, SMALL)), tmp_path / "site.json")
+    storey = "99" if "99" in message else "7"
+    code, _, err = run_cli(
+        monkeypatch, capsys, "plan-storey", str(path), "--storey", storey, "-o", str(tmp_path / "p")
+    )
+    assert code == 2 and message in err and len(err.strip().splitlines()) == 1, err
+    assert not (tmp_path / "p").exists()
+
+
+def test_plan_storey_names_the_methods_it_plans_with(monkeypatch, capsys, tmp_path):
+    code, _, err = run_cli(monkeypatch, capsys, "plan-storey", "--method", "rl")
+    assert code == 2 and "astar, rrtstar, ga" in err
