@@ -1,3 +1,6 @@
+import contextlib
+import dataclasses
+import io
 import sys
 
 import numpy as np
@@ -60,3 +63,37 @@ def with_shield_flags(plan, flags: np.ndarray):
         ),
         metrics={**plan.metrics, "shield_interventions": int(flags.sum())},
     )
+
+
+SMALL_STOREY = ("M07-N00", "M07-N01", "M07-S18", "M07-N18")
+"""two modules a crane, each crane's second beside or across from its first"""
+
+
+def storey_of(site, keep):
+    modules = tuple(m for m in site.modules if m.storey != 7 or m.id in keep)
+    return dataclasses.replace(site, modules=modules, current_lifts=())
+
+
+@pytest.fixture(scope="session")
+def storey(tmp_path_factory):
+    """``liftpath plan-storey`` on the case study's storey 7 cut to four modules: the site, the
+    plan file and what the command printed."""
+    from liftpath.cli import main
+    from liftpath.liftplan import load_plan
+    from liftpath.site.io import save_site
+
+    folder = tmp_path_factory.mktemp("storey")
+    small_site = storey_of(case_study(), SMALL_STOREY)
+    site_file = save_site(small_site, folder / "site.json")
+    plan_file = folder / "storey.plan.json"
+    out = io.StringIO()
+    args = [str(site_file), "--storey", "7", "--budget", "30", "-o", str(plan_file)]
+    with pytest.MonkeyPatch.context() as mp, contextlib.redirect_stdout(out):
+        mp.setattr(sys, "argv", ["liftpath", "plan-storey", *args])
+        try:
+            main()
+            code = 0
+        except SystemExit as e:
+            code = e.code or 0
+    assert code == 0, out.getvalue()
+    return small_site, load_plan(plan_file), out.getvalue()

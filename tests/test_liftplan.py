@@ -100,7 +100,10 @@ BAD_FILES = [
     (lambda d: d["cranes"][0]["events"][0].update(kind="drop"), r"kind: must be one of pick"),
     (lambda d: d["cranes"][0].update(colour="red"), r"cranes\[0\]\.colour: unknown field"),
     (lambda d: d["cranes"][1].update(id="TC1"), r"crane ids must be unique"),
-    (lambda d: d["cranes"][1]["events"][0].update(module="9578"), r"not the crane's module"),
+    (
+        lambda d: d["cranes"][1]["events"][0].update(module="9578"),
+        r"events\[0\]\.module: '9578' is not the module it lifts now",
+    ),
     (lambda d: d["cranes"][0]["events"][1].update(t_s=1e4), r"events\[1\]\.t_s: .* outside"),
     (lambda d: d["clearance"]["external"][0]["ok"].pop(), r"clearance\.external\[0\]\.ok: "),
 ]

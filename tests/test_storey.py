@@ -1,15 +1,12 @@
 """The whole storey: every module lifted by both cranes, sequenced, in one plan."""
 
-import contextlib
 import dataclasses
-import io
 import json
-import sys
 
 import numpy as np
 import pytest
 
-from conftest import run_cli
+from conftest import SMALL_STOREY, run_cli, storey_of
 from liftpath.errors import LiftpathError
 from liftpath.liftplan import lifted_modules, load_plan, plan_clearance, plan_to_dict
 from liftpath.plan.storey import far_side_first, storey_modules
@@ -17,37 +14,6 @@ from liftpath.report.build import build_report
 from liftpath.report.metrics import storey_summary
 from liftpath.site.io import save_site
 from liftpath.site.model import Pose
-
-SMALL = ("M07-N00", "M07-N01", "M07-S18", "M07-N18")
-"""two modules a crane, each crane's second beside or across from its first"""
-
-
-def _storey_of(site, keep):
-    modules = tuple(m for m in site.modules if m.storey != 7 or m.id in keep)
-    return dataclasses.replace(site, modules=modules, current_lifts=())
-
-
-@pytest.fixture(scope="module")
-def small(site, tmp_path_factory):
-    """``liftpath plan-storey`` on the case study's storey 7 cut to four modules: the site, the
-    plan file and what the command printed."""
-    folder = tmp_path_factory.mktemp("storey")
-    small_site = _storey_of(site, SMALL)
-    site_file = save_site(small_site, folder / "site.json")
-    plan_file = folder / "storey.plan.json"
-    out = io.StringIO()
-    args = [str(site_file), "--storey", "7", "--budget", "30", "-o", str(plan_file)]
-    with pytest.MonkeyPatch.context() as mp, contextlib.redirect_stdout(out):
-        mp.setattr(sys, "argv", ["liftpath", "plan-storey", *args])
-        from liftpath.cli import main
-
-        try:
-            main()
-            code = 0
-        except SystemExit as e:
-            code = e.code or 0
-    assert code == 0, out.getvalue()
-    return small_site, load_plan(plan_file), out.getvalue()
 
 
 def test_each_crane_sets_its_far_side_first(site):
@@ -63,8 +29,8 @@ def test_each_crane_sets_its_far_side_first(site):
         assert np.all(np.diff(reach) <= 0.5), (crane, sequence)
 
 
-def test_the_storey_sets_every_module_in_its_order_and_keeps_both_rules(small):
-    site, plan, printed = small
+def test_the_storey_sets_every_module_in_its_order_and_keeps_both_rules(storey):
+    site, plan, printed = storey
     assert "4 modules" in printed and "0 violations" in printed
     order = far_side_first(site, storey_modules(site, 7)[1])
     for track in plan.cranes:
@@ -81,8 +47,8 @@ def test_the_storey_sets_every_module_in_its_order_and_keeps_both_rules(small):
     assert timeline.internal.min() >= site.rules.min_crane_separation_m
 
 
-def test_a_set_module_is_an_obstacle_to_the_lifts_after_it(small):
-    site, plan, _ = small
+def test_a_set_module_is_an_obstacle_to_the_lifts_after_it(storey):
+    site, plan, _ = storey
     timeline = plan_clearance(site, plan)
     first = plan.track("TC1").events[1]  # TC1 sets M07-N00 down, then sets M07-N01 beside it
     k = timeline.crane_ids.index("TC1")
@@ -91,8 +57,8 @@ def test_a_set_module_is_an_obstacle_to_the_lifts_after_it(small):
     assert f"{first.module}@place" in nearest[timeline.t > first.t]
 
 
-def test_the_report_recomputes_the_storeys_figures_from_the_tracks(small):
-    site, plan, _ = small
+def test_the_report_recomputes_the_storeys_figures_from_the_tracks(storey):
+    site, plan, _ = storey
     recomputed = storey_summary(site, plan)
     for key in ("makespan_s", "makespan_lower_bound_s"):
         assert recomputed[key] == pytest.approx(plan.metrics[key], abs=0.01)
@@ -104,8 +70,8 @@ def test_the_report_recomputes_the_storeys_figures_from_the_tracks(small):
     assert json.loads(report.files["summary.json"])["storey"]["modules"] == 4
 
 
-def test_a_plan_file_must_set_a_module_down_before_the_next_pick(small, tmp_path):
-    _, plan, _ = small
+def test_a_plan_file_must_set_a_module_down_before_the_next_pick(storey, tmp_path):
+    _, plan, _ = storey
     data = plan_to_dict(plan)
     events = data["cranes"][0]["events"]
     events[1], events[2] = events[2], events[1]  # pick, pick, release, release
@@ -146,7 +112,7 @@ def _moved(site, module_id, **poses):
 def test_bad_storeys_get_one_line_naming_what_is_wrong(
     site, tmp_path, monkeypatch, capsys, change, message
 ):
-    path = save_site(change(_storey_of(site, SMALL)), tmp_path / "site.json")
+    path = save_site(change(storey_of(site, SMALL_STOREY)), tmp_path / "site.json")
     storey = "99" if "99" in message else "7"
     code, _, err = run_cli(
         monkeypatch, capsys, "plan-storey", str(path), "--storey", storey, "-o", str(tmp_path / "p")

@@ -29,6 +29,7 @@ from liftpath.liftplan import (
     CraneTrack,
     LiftPlan,
     clearance_timeline,
+    lifted_modules,
     plan_to_dict,
     sample_track,
     save_plan,
@@ -475,3 +476,24 @@ def test_the_crane_the_shield_holds_turns_cyan_with_a_badge_and_the_timeline_mar
     assert plain.evaluate("[0, 1].map(k => window.liftpath.tinted(k))") == [False, False]
     assert "shield" not in plain.locator("#legend").inner_text()
     plain.close()
+
+
+def test_a_storey_plays_with_each_module_appearing_at_its_set_down(browser, storey, tmp_path):
+    site, plan, _ = storey
+    path = tmp_path / "storey.html"
+    atomic_write(path, export_page(site, plan, "storey"))
+    page, _ = open_viewer(browser, path)
+    track = plan.track("TC1")
+    first, second = track.events[1], track.events[3]  # TC1 sets M07-N00, then M07-N01
+    page.evaluate(f"window.liftpath.setTime({first.t - 1.0})")
+    assert first.module not in page.evaluate("window.liftpath.placedModules()")
+    page.evaluate(f"window.liftpath.setTime({first.t + 1.0})")
+    assert first.module in page.evaluate("window.liftpath.placedModules()")
+    assert f"module {second.module} (2 of 2)" in page.evaluate("window.liftpath.panelText()")
+    page.evaluate(f"window.liftpath.setTime({plan.duration})")
+    placed = page.evaluate("window.liftpath.placedModules()")
+    assert sorted(placed) == sorted(m for t in plan.cranes for m in lifted_modules(t))
+    k = page.evaluate("window.liftpath.cranes").index("TC1")
+    drawn = np.array(page.evaluate(f"window.liftpath.drawnBoxes({k})"))
+    assert np.isfinite(drawn).all()
+    page.close()

@@ -18,10 +18,9 @@ from liftpath.crane.params import GEOMETRY_FIELDS
 from liftpath.crane.parts import HOOK_HALF_WIDTH, PART_NAMES, ROPE_HALF_WIDTH
 from liftpath.liftplan import (
     LiftPlan,
-    check_plan_fits_site,
-    clearance_timeline,
+    lifted_modules,
+    plan_clearance,
     plan_to_dict,
-    scene_for_plan,
     timeline_to_dict,
 )
 from liftpath.site.model import Pose, Site
@@ -37,20 +36,19 @@ def site_view(site: Site, plan: LiftPlan) -> dict:
     """The site in SI units (radians), as the viewer draws it."""
     lifts = []
     for track in plan.cranes:
-        if track.module is None:
-            continue
-        crane, module = site.crane(track.crane), site.module(track.module)
-        lifts.append(
-            {
-                "crane": track.crane,
-                "module": module.id,
-                "size": list(module.size),
-                "pick": _pose(module.pick),
-                "place": _pose(module.place),
-                "pick_hook": [float(v) for v in hook_point_for(crane, module, module.pick)],
-                "place_hook": [float(v) for v in hook_point_for(crane, module, module.place)],
-            }
-        )
+        for module_id in lifted_modules(track):  # in the order the crane lifts them
+            crane, module = site.crane(track.crane), site.module(module_id)
+            lifts.append(
+                {
+                    "crane": track.crane,
+                    "module": module.id,
+                    "size": list(module.size),
+                    "pick": _pose(module.pick),
+                    "place": _pose(module.place),
+                    "pick_hook": [float(v) for v in hook_point_for(crane, module, module.pick)],
+                    "place_hook": [float(v) for v in hook_point_for(crane, module, module.place)],
+                }
+            )
     return {
         "name": site.name,
         "rules": {
@@ -92,8 +90,7 @@ def viewer_data(site: Site, plan: LiftPlan, source: str = "") -> dict[str, Any]:
     The plan keeps each crane's ``shielded`` flags where it has them (a plan made with the
     anti-collision shield): the page marks the crane and the timeline where the shield changed
     a command."""
-    check_plan_fits_site(site, plan)
-    timeline = clearance_timeline(scene_for_plan(site, plan), plan)
+    timeline = plan_clearance(site, plan)
     return {
         "format": VIEWER_FORMAT,
         "liftpath": __version__,

@@ -39,14 +39,14 @@ THREE.Object3D.DEFAULT_UP.set(0, 0, 1);
 // MODEL: one entry per crane of the site; cranes the plan leaves out stand at their start
 const cranes = site.cranes.map((crane, k) => {
   const entry = plan.cranes.find((c) => c.id === crane.id);
-  const lift = site.lifts.find((l) => l.crane === crane.id) || null;
+  const lifts = site.lifts.filter((l) => l.crane === crane.id); // in order: a storey has many
   return {
     k,
     site: crane,
     colour: CRANE_COLOURS[k % CRANE_COLOURS.length],
     track: entry ? trackFromFile(entry) : null,
-    lift,
-    loadSize: lift ? lift.size : [0, 0, 0],
+    lifts,
+    lift: lifts[0] || null,
     external: clearance.external.find((e) => e.crane === crane.id) || null,
   };
 });
@@ -63,15 +63,26 @@ function craneState(c, t) {
   return sampleTrack(c.track, t);
 }
 
+function eventTime(c, kind, module) {
+  const e = c.track ? c.track.events.find((x) => x.kind === kind && x.module === module) : null;
+  return e ? e.t_s : null;
+}
+
+// the lift a crane is on at time t: the first whose module it has not yet set down
+function liftAt(c, t) {
+  const open = c.lifts.find((l) => {
+    const release = eventTime(c, "release", l.module);
+    return release === null || t < release;
+  });
+  return open || c.lifts[c.lifts.length - 1] || null;
+}
+
 function boxesAt(k, t) {
   const c = cranes[k];
   const { q } = craneState(c, t);
-  return craneBoxes(c.site, q, c.loadSize, site.rope_half_width, site.hook_half_width);
-}
-
-function eventTime(c, kind) {
-  const e = c.track ? c.track.events.find((x) => x.kind === kind) : null;
-  return e ? e.t_s : null;
+  const lift = liftAt(c, t);
+  const size = lift ? lift.size : [0, 0, 0];
+  return craneBoxes(c.site, q, size, site.rope_half_width, site.hook_half_width);
 }
 
 // RENDERER, SCENE, CAMERA
@@ -172,42 +183,49 @@ function poseBox(pose, size) {
   return [x, y, z + size[2] / 2, size[0] / 2, size[1] / 2, size[2] / 2, pose.yaw];
 }
 
-// TRUCK BAYS: painted on the ground around each lift's pick point
+// TRUCK BAYS: painted on the ground around each lift's pick point (once per point)
+const bays = new Set();
 for (const c of cranes) {
-  if (!c.lift) continue;
-  const [x, y] = c.lift.pick.position;
-  const [length, width] = c.lift.size;
-  const bay = new THREE.Mesh(
-    new THREE.PlaneGeometry(length * 2.5, width * 1.6),
-    new THREE.MeshBasicMaterial({ color: c.colour, transparent: true, opacity: 0.28 }),
-  );
-  bay.position.set(x, y, 0.03);
-  bay.rotation.z = c.lift.pick.yaw;
-  bay.receiveShadow = true;
-  scene.add(bay);
-  const outline = edges(bay.geometry, c.colour, 0.9);
-  outline.position.copy(bay.position);
-  outline.rotation.z = bay.rotation.z;
-  scene.add(outline);
+  for (const lift of c.lifts) {
+    const key = lift.pick.position.join(",");
+    if (bays.has(key)) continue;
+    bays.add(key);
+    const [x, y] = lift.pick.position;
+    const [length, width] = lift.size;
+    const bay = new THREE.Mesh(
+      new THREE.PlaneGeometry(length * 2.5, width * 1.6),
+      new THREE.MeshBasicMaterial({ color: c.colour, transparent: true, opacity: 0.28 }),
+    );
+    bay.position.set(x, y, 0.03);
+    bay.rotation.z = lift.pick.yaw;
+    bay.receiveShadow = true;
+    scene.add(bay);
+    const outline = edges(bay.geometry, c.colour, 0.9);
+    outline.position.copy(bay.position);
+    outline.rotation.z = bay.rotation.z;
+    scene.add(outline);
+  }
 }
 
-// MODULES OFF THE HOOK: on the truck before the pick, in place after the release
+// MODULES OFF THE HOOK: on the truck while their lift is the crane's next, in place after the
+// release; an outline marks every place still to fill
+const material = new THREE.MeshLambertMaterial({ color: PART_COLOURS.load });
 for (const c of cranes) {
-  if (!c.lift) continue;
-  const material = new THREE.MeshLambertMaterial({ color: PART_COLOURS.load });
-  c.moduleMesh = boxMesh(poseBox(c.lift.pick, c.lift.size), material);
-  c.moduleMesh.add(edges(c.moduleMesh.geometry, c.colour, 1.0));
-  c.moduleMesh.castShadow = c.moduleMesh.receiveShadow = true;
-  scene.add(c.moduleMesh);
-  const target = edges(
-    new THREE.BoxGeometry(c.lift.size[0], c.lift.size[1], c.lift.size[2]),
-    c.colour,
-    0.95,
-  );
-  const [x, y, z, , , , yaw] = poseBox(c.lift.place, c.lift.size);
-  target.position.set(x, y, z);
-  target.rotation.z = yaw;
-  scene.add(target);
+  for (const lift of c.lifts) {
+    lift.mesh = boxMesh(poseBox(lift.pick, lift.size), material);
+    lift.mesh.add(edges(lift.mesh.geometry, c.colour, 1.0));
+    lift.mesh.castShadow = lift.mesh.receiveShadow = true;
+    scene.add(lift.mesh);
+    const target = edges(
+      new THREE.BoxGeometry(lift.size[0], lift.size[1], lift.size[2]),
+      c.colour,
+      0.95,
+    );
+    const [x, y, z, , , , yaw] = poseBox(lift.place, lift.size);
+    target.position.set(x, y, z);
+    target.rotation.z = yaw;
+    scene.add(target);
+  }
 }
 
 // CRANES: one unit box per part, scaled and placed every frame
@@ -363,7 +381,9 @@ function updatePanel(t, states) {
   for (const c of cranes) {
     const { q, loaded } = states[c.k];
     const deg = (q[0] * 180) / Math.PI;
-    const module = c.lift ? `module ${c.lift.module}${loaded ? " · loaded" : ""}` : "no lift";
+    const lift = liftAt(c, t);
+    const of = c.lifts.length > 1 ? ` (${c.lifts.indexOf(lift) + 1} of ${c.lifts.length})` : "";
+    const module = lift ? `module ${lift.module}${of}${loaded ? " · loaded" : ""}` : "no lift";
     setField(c.panel, "module", module);
     const badge = c.panel.querySelector('[data-f="shield"]');
     if (badge) badge.hidden = !c.shielding;
@@ -389,7 +409,8 @@ function updatePanel(t, states) {
 // LEGEND
 {
   const legend = document.getElementById("legend");
-  const rows = cranes.map((c) => [c.colour, `${c.site.id}${c.lift ? ` · ${c.lift.module}` : ""}`]);
+  const lifted = (c) => (c.lifts.length > 1 ? `${c.lifts.length} modules` : c.lift.module);
+  const rows = cranes.map((c) => [c.colour, `${c.site.id}${c.lift ? ` · ${lifted(c)}` : ""}`]);
   const kinds = [...new Set(site.obstacles.map((o) => o.kind))];
   rows.push(...kinds.map((k) => [KIND_COLOURS[k] || OTHER_KIND, k.replace("_", " ")]));
   rows.push([PART_COLOURS.load, "module being lifted"]);
@@ -405,12 +426,14 @@ const slider = document.getElementById("timeline");
 slider.min = String(t0);
 slider.max = String(t1);
 const eventBox = document.getElementById("events");
+const LABELLED_EVENTS = 8; // a storey has dozens: their marks keep only the module, as a tooltip
 for (const e of events) {
   const mark = document.createElement("span");
   mark.className = "event";
   mark.style.left = `${(100 * (e.t_s - t0)) / (t1 - t0 || 1)}%`;
   mark.style.background = e.crane.colour;
-  mark.textContent = `${e.crane.site.id} ${e.kind}`;
+  if (events.length <= LABELLED_EVENTS) mark.textContent = `${e.crane.site.id} ${e.kind}`;
+  else mark.classList.add("bare");
   mark.title = `${e.crane.site.id} ${e.kind}s module ${e.module} at ${fmt(e.t_s, 1)} s`;
   mark.addEventListener("click", () => setTime(e.t_s));
   eventBox.appendChild(mark);
@@ -486,15 +509,17 @@ function placeParts(t) {
     for (const p of SHIELD_PARTS) {
       c.parts[p].material = c.shielding ? shieldMaterial : c.materials[p];
     }
-    if (c.moduleMesh) {
-      const pick = eventTime(c, "pick");
-      const release = eventTime(c, "release");
+    const current = liftAt(c, t);
+    for (const lift of c.lifts) {
+      const pick = eventTime(c, "pick", lift.module);
+      const release = eventTime(c, "release", lift.module);
       const placed = release !== null && t >= release;
-      c.moduleMesh.visible = !states[c.k].loaded && (pick === null || t < pick || placed);
-      const pose = placed ? c.lift.place : c.lift.pick;
-      const [x, y, z, , , , yaw] = poseBox(pose, c.lift.size);
-      c.moduleMesh.position.set(x, y, z);
-      c.moduleMesh.rotation.z = yaw;
+      const waiting = lift === current && !states[c.k].loaded && (pick === null || t < pick);
+      lift.mesh.visible = placed || waiting;
+      lift.placed = placed;
+      const [x, y, z, , , , yaw] = poseBox(placed ? lift.place : lift.pick, lift.size);
+      lift.mesh.position.set(x, y, z);
+      lift.mesh.rotation.z = yaw;
     }
   }
   return states;
@@ -569,6 +594,7 @@ window.liftpath = {
   pause: () => setPlaying(false),
   playing: () => playing,
   cranes: cranes.map((c) => c.site.id),
+  placedModules: () => cranes.flatMap((c) => c.lifts.filter((l) => l.placed).map((l) => l.module)),
   boxesAt,
   drawnBoxes: (k) =>
     cranes[k].parts.map((m) => [
