@@ -171,7 +171,9 @@ def plan_storey_command(
     output: Annotated[Path, typer.Option("-o", "--output", help="plan file to write")] = Path(
         "storey.plan.json"
     ),
-    budget: Annotated[float, typer.Option(help="planning budget per lift [s]")] = 5.0,
+    budget: Annotated[
+        float, typer.Option(help="planning budget per lift [s], a ceiling: most take far less")
+    ] = 20.0,
     seed: Annotated[int, typer.Option(help="seed of the sampling planners and the GA")] = 0,
 ) -> None:
     """Plan every module of a storey, both cranes at once and sequenced, into one liftpath-plan/1
