@@ -1,7 +1,8 @@
 """The whole storey: every module of a storey lifted by the site's cranes, sequenced, in one plan.
 
-Each crane runs cycles: from where it stands to the pick, the lift, the set-down; the next cycle's
-empty leg is its way back to the trucks. A set module is an obstacle to every lift after it.
+Each crane runs cycles: the empty hook rises vertically out of its last set-down (as operators do
+before they slew away), travels to the pick, lifts, sets down; the next cycle's empty leg is its
+way back to the truck. A set module is an obstacle to every lift after it, for both cranes.
 
 **The order** of each crane's modules: the far side first, the place farthest from the crane's
 truck bay (in plan, pick to place) before the nearer ones, so that the crane always sets its
@@ -276,8 +277,9 @@ def plan_storey(
 
 def _scenes(
     site: Site, crane: CraneWork, other: CraneWork | None, planned: list[StoreyLift], module: str
-) -> tuple[tuple, tuple]:
-    """The lifts and the extra obstacles of the empty leg's and the loaded leg's scenes."""
+) -> tuple[tuple, tuple, tuple]:
+    """The modules the cranes lift (in crane order), and the extra obstacles of the empty leg's
+    and of the loaded leg's scenes."""
     set_down = tuple(module_obstacle(site, x.result.module, "place") for x in planned)
     trucks: tuple[Obstacle, ...] = ()
     lifts: tuple[str | None, ...] = (module,)
@@ -289,7 +291,7 @@ def _scenes(
             trucks = (module_obstacle(site, waiting, "pick"),)
             lifts = (module, waiting)
     own = (module_obstacle(site, module, "pick"),)
-    return (lifts, own + trucks + set_down), (lifts, trucks + set_down)
+    return _by_crane(site, lifts), own + trucks + set_down, trucks + set_down
 
 
 def _plan_next(
@@ -308,10 +310,10 @@ def _plan_next(
     rest = np.array([w.pose for w in work])
     empty, loaded = np.zeros(len(work), bool), np.zeros(len(work), bool)
     loaded[crane.k] = True
-    (lifts_e, extra_e), (lifts_l, extra_l) = _scenes(site, crane, other, planned, module)
+    lifts, extra_empty, extra_loaded = _scenes(site, crane, other, planned, module)
     checkers = (
-        Checker(lift_scene(site, _by_crane(site, lifts_e), extra_e), rest, empty),
-        Checker(lift_scene(site, _by_crane(site, lifts_l), extra_l), rest, loaded),
+        Checker(lift_scene(site, lifts, extra_empty), rest, empty),
+        Checker(lift_scene(site, lifts, extra_loaded), rest, loaded),
     )
     cfg = dataclasses.replace(config, seed=config.seed + 7919 * n_done)
     rise = _rise(site, crane, checkers[0])
@@ -374,6 +376,8 @@ def _wait_for(
     work, or None."""
     longest = max(0.0, other.free_at - lift.free_at)
     duration = lift.result.trajectory.duration
+    # at most the other crane's last lift overlaps: the lift before it ended when that crane
+    # came free, no later than this one (the crane free first plans first)
     busy = other.lifting_during(lift.free_at, lift.free_at + longest + duration)
     scene = lift_scene(site, _by_crane(site, (lift.result.module, *busy[-1:])))
     n = len(site.cranes)
