@@ -172,7 +172,7 @@ def plan_storey_command(
         "storey.plan.json"
     ),
     budget: Annotated[
-        float, typer.Option(help="planning budget per lift [s], a ceiling: most take far less")
+        float, typer.Option(help="planning budget per lift in seconds, a ceiling: most take less")
     ] = 20.0,
     seed: Annotated[int, typer.Option(help="seed of the sampling planners and the GA")] = 0,
 ) -> None:
