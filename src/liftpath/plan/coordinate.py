@@ -19,7 +19,9 @@ returned; a lift that fails any check is reported as failed, never returned as a
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -168,25 +170,39 @@ def schedule_second(
         _, q, loaded = _timed_samples(site, [first, current], speed, 2 * config.delta_m)
         return current if certify_timed(checker, q, loaded, radius)[0] else None
 
-    best = passes(0.0)
-    if best is not None:
-        return best, ""
-    t_first = first.trajectory.duration
-    best = passes(t_first)
+    best = shortest_wait(passes, first.trajectory.duration, deadline=deadline)
     if best is None:
         return None, (
             "the second crane's path is blocked by the first crane at rest, or its start is in "
             "the first crane's way"
         )
-    lo, hi = 0.0, t_first  # fails at lo, passes at hi
-    while hi - lo > 2.0 and time.perf_counter() < deadline:
+    return best, ""
+
+
+def shortest_wait(
+    passes: Callable[[float], object | None],
+    longest: float,
+    resolution: float = 2.0,
+    deadline: float = math.inf,
+) -> object | None:
+    """What ``passes(wait)`` returns at the shortest wait in [0, longest] it accepts (not None),
+    bisected to ``resolution`` seconds from a failing wait (until ``deadline`` on the
+    ``time.perf_counter`` clock); None where it accepts neither no wait nor ``longest``."""
+    best = passes(0.0)
+    if best is not None:
+        return best
+    best = passes(longest)
+    if best is None:
+        return None
+    lo, hi = 0.0, longest  # fails at lo, passes at hi
+    while hi - lo > resolution and time.perf_counter() < deadline:
         mid = 0.5 * (lo + hi)
         found = passes(mid)
         if found is None:
             lo = mid
         else:
             hi, best = mid, found
-    return best, ""
+    return best
 
 
 def _delayed(r: LiftResult, index: int, wait: float) -> LiftResult:

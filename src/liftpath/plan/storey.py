@@ -38,7 +38,7 @@ import numpy as np
 from liftpath.errors import LiftpathError
 from liftpath.liftplan import CraneTrack, Event, LiftPlan, plan_clearance
 from liftpath.plan.certificate import Checker, certify_path, certify_timed, reach_radius
-from liftpath.plan.coordinate import warm_up
+from liftpath.plan.coordinate import shortest_wait, warm_up
 from liftpath.plan.lift import LegPlanner, LiftResult, PlanConfig, lift_points, plan_lift
 from liftpath.plan.timing import Chain, Trajectory, lower_bound_time, time_path
 from liftpath.scene import lift_scene, module_obstacle
@@ -403,24 +403,12 @@ def _wait_for(
         q[:, other.k], on[:, other.k] = other.sample(t)
         return timed if certify_timed(checker, q, on, radius)[0] else None
 
-    best = passes(0.0)
-    if best is not None:
-        return best, ""
-    best = passes(longest)
+    best = shortest_wait(passes, longest, WAIT_RESOLUTION_S)
     if best is None:
-        return (
-            None,
+        return None, (
             f"({lift.result.crane}) its way is blocked by {site.cranes[other.k].id} even after "
-            "that crane has finished its work",
+            "that crane has finished its work"
         )
-    lo, hi = 0.0, longest
-    while hi - lo > WAIT_RESOLUTION_S:
-        mid = 0.5 * (lo + hi)
-        found = passes(mid)
-        if found is None:
-            lo = mid
-        else:
-            hi, best = mid, found
     return best, ""
 
 
