@@ -35,7 +35,7 @@ from liftpath.plan.certificate import (
 )
 from liftpath.plan.lift import LegPlanner, LiftResult, PlanConfig, lift_points, plan_lift
 from liftpath.plan.timing import Trajectory, lower_bound_time
-from liftpath.scene import lift_scene, module_obstacle
+from liftpath.scene import Scene, lift_scene, module_obstacle
 from liftpath.site.model import Site
 
 
@@ -150,12 +150,9 @@ def _timed_samples(
     return t, q, loaded
 
 
-def schedule_second(
-    site: Site, lifts: tuple[str, ...], results: list[LiftResult], config: PlanConfig
-) -> tuple[LiftResult | None, str]:
-    """The second lift with waits that keep it clear of the first crane's timed trajectory."""
-    first, second = results
-    scene = lift_scene(site, lifts, ())
+def timed_checker(site: Site, scene: Scene) -> tuple[Checker, np.ndarray, float]:
+    """The checker of every crane's timed motion in ``scene``, each crane's reach R (n,), and the
+    fastest any point of the cranes can move together [m/s] (for ``certify_timed``'s samples)."""
     n = len(site.cranes)
     checker = Checker(scene, np.array([c.start for c in site.cranes], float), np.zeros(n, bool))
     radius = np.array([reach_radius(scene, k, True) for k in range(n)])
@@ -163,6 +160,15 @@ def schedule_second(
         radius[k] * c.max_speed[0] + c.max_speed[1] + c.max_speed[2]
         for k, c in enumerate(site.cranes)
     )
+    return checker, radius, float(speed)
+
+
+def schedule_second(
+    site: Site, lifts: tuple[str, ...], results: list[LiftResult], config: PlanConfig
+) -> tuple[LiftResult | None, str]:
+    """The second lift with waits that keep it clear of the first crane's timed trajectory."""
+    first, second = results
+    checker, radius, speed = timed_checker(site, lift_scene(site, lifts, ()))
     deadline = time.perf_counter() + config.budget_s
 
     def passes(delay: float) -> LiftResult | None:

@@ -37,8 +37,8 @@ import numpy as np
 
 from liftpath.errors import LiftpathError
 from liftpath.liftplan import CraneTrack, Event, LiftPlan, plan_clearance
-from liftpath.plan.certificate import Checker, certify_path, certify_timed, reach_radius
-from liftpath.plan.coordinate import shortest_wait, warm_up
+from liftpath.plan.certificate import Checker, certify_path, certify_timed
+from liftpath.plan.coordinate import shortest_wait, timed_checker, warm_up
 from liftpath.plan.lift import LegPlanner, LiftResult, PlanConfig, lift_points, plan_lift
 from liftpath.plan.timing import Chain, Trajectory, lower_bound_time, time_path
 from liftpath.scene import lift_scene, module_obstacle
@@ -380,13 +380,8 @@ def _wait_for(
     # came free, no later than this one (the crane free first plans first)
     busy = other.lifting_during(lift.free_at, lift.free_at + longest + duration)
     scene = lift_scene(site, _by_crane(site, (lift.result.module, *busy[-1:])))
+    checker, radius, speed = timed_checker(site, scene)
     n = len(site.cranes)
-    checker = Checker(scene, np.array([c.start for c in site.cranes], float), np.zeros(n, bool))
-    radius = np.array([reach_radius(scene, k, True) for k in range(n)])
-    speed = sum(
-        radius[k] * c.max_speed[0] + c.max_speed[1] + c.max_speed[2]
-        for k, c in enumerate(site.cranes)
-    )
     dt = 2 * config.delta_m / speed
 
     def passes(wait: float) -> StoreyLift | None:
