@@ -1,3 +1,8 @@
+import os
+
+# two CPU devices, as `liftpath train` makes of a 2-core machine: PPO's data-parallel path runs
+os.environ.setdefault("JAX_NUM_CPU_DEVICES", "2")
+
 import contextlib
 import dataclasses
 import io

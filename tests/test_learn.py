@@ -137,6 +137,51 @@ def test_minibatches_split_the_rollout_into_equal_parts_with_every_step_in_each(
         assert all(sorted(row) == sorted(np.repeat(np.arange(6), num_envs // 4)) for row in steps)
 
 
+def test_a_data_parallel_update_computes_what_one_device_computes():
+    """Two devices, each with half the environments of a rollout, reach the networks, losses
+    and statistics one device reaches with all of them (the batch as one minibatch)."""
+    from functools import partial
+
+    from jax.sharding import Mesh
+    from jax.sharding import PartitionSpec as P
+
+    from liftpath.learn.lanes import stage_lanes
+    from liftpath.learn.ppo import AXIS
+
+    assert jax.local_device_count() >= 2, "conftest asks for two CPU devices"
+    lanes, params = stage_lanes(None, "c3", 16, 0, max_steps=80)
+    cfg = dataclasses.replace(TINY, num_envs=16, num_minibatches=1, normalize_reward=True)
+    one, two = PPO(cfg, lanes), PPO(cfg, lanes, devices=2)
+    ts = one.init(jax.random.PRNGKey(0), params)
+    for _ in range(3):  # episodes end, the statistics move
+        ts, _ = one.update(ts, params)
+    _, traj = one._rollout(ts, params, jnp.float32(0.0), teacher=False)
+    discounted = traj["value"] + 3.0  # any returns (steps, environments, cranes) to merge
+
+    def step(ppo, ts, traj, discounted):
+        adv, ret = ppo._gae(ts, traj)
+        batch = {k: traj[k] for k in ("obs", "action", "logp", "mask")} | {"adv": adv, "ret": ret}
+        loss = partial(ppo._ppo_loss, floor=ppo._floor(ts.update))
+        ts, aux = ppo._epochs(ts, batch, loss, ppo.tx)
+        stats = ppo._return_stats(ts.ret_stats, discounted, traj["mask"])
+        return ts.replace(ret_stats=stats), aux | ppo._episode_metrics(traj)
+
+    envs = P(None, AXIS)  # (steps, environments, ...)
+    spread = jax.shard_map(
+        partial(step, two),
+        mesh=Mesh(np.array(jax.devices()[:2]), (AXIS,)),
+        in_specs=(two._specs(ts), envs, envs),
+        out_specs=(two._specs(ts), P()),
+        check_vma=False,
+    )
+    a = step(one, ts, traj, discounted)
+    b = jax.jit(spread)(ts, traj, discounted)
+    leaves = zip(jax.tree_util.tree_leaves(a), jax.tree_util.tree_leaves(b), strict=True)
+    for x, y in leaves:
+        np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=2e-4, atol=1e-6)
+    assert not np.allclose(ts.nets["actor"][0][0], a[0].nets["actor"][0][0])  # it learned
+
+
 def test_the_residual_prior_acts_as_the_scripted_operator(c1):
     env, params = c1
     prior = operator.prior_constants(params.cranes)

@@ -296,9 +296,32 @@ def use_compilation_cache() -> Path | None:
     return folder
 
 
+def use_host_devices() -> int | None:
+    """Make each CPU core a JAX device of its own, so that ``liftpath train`` splits its
+    environments over the cores (``learn.ppo``: 1.2-1.3x the update calls' steps/s on two cores
+    against XLA's own split of each kernel). One-device programs run as before.
+
+    ``JAX_NUM_CPU_DEVICES`` (or XLA_FLAGS' ``--xla_force_host_platform_device_count``) chooses
+    another count; nothing changes once JAX has started (liftpath called in-process)."""
+    import os
+
+    import jax
+    from jax._src import xla_bridge
+
+    chosen = "JAX_NUM_CPU_DEVICES" in os.environ or "device_count" in os.environ.get(
+        "XLA_FLAGS", ""
+    )
+    if chosen or xla_bridge.backends_are_initialized():
+        return None
+    cores = len(os.sched_getaffinity(0))
+    jax.config.update("jax_num_cpu_devices", cores)
+    return cores
+
+
 def main() -> None:
     """Entry point: run the app, turning bad input into one line and exit status 2."""
     use_compilation_cache()
+    use_host_devices()
     try:
         app()
     except LiftpathError as e:

@@ -23,6 +23,8 @@ learning, Silver et al. 2018). Without ``"prior"`` the actor's output is the mea
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import chex
 import jax
 import jax.numpy as jnp
@@ -169,8 +171,16 @@ def adopt_unseen(stats: dict, obs: chex.Array, mask: chex.Array) -> dict:
     return stats | {k: jnp.where(unseen, fresh[k], stats[k]) for k in ("mean", "var")}
 
 
-def update_stats(stats: dict, obs: chex.Array, mask: chex.Array) -> dict:
-    """Merge a batch of observations (..., n, OBS_SIZE) with weights mask (..., n) (Chan et al.).
+def batch_sum(x: chex.Array) -> chex.Array:
+    """The sum over a batch's rows (its leading axis)."""
+    return jnp.sum(x, 0)
+
+
+def update_stats(
+    stats: dict, obs: chex.Array, mask: chex.Array, total: Callable = batch_sum
+) -> dict:
+    """Merge a batch of observations (..., n, OBS_SIZE) with weights mask (..., n) (Chan et al.);
+    ``total`` sums over the batch's rows (a data-parallel PPO sums over every device's too).
 
     With one shared network both cranes' observations feed the same statistics.
     """
@@ -180,10 +190,10 @@ def update_stats(stats: dict, obs: chex.Array, mask: chex.Array) -> dict:
     if n_nets == 1:
         x = x.reshape(-1, 1, x.shape[-1])
         w = w.reshape(-1, 1)
-    count = jnp.sum(w, 0)  # (n_nets,)
+    count = total(w)  # (n_nets,)
     safe = jnp.maximum(count, 1.0)[:, None]
-    mean = jnp.sum(x * w[..., None], 0) / safe
-    var = jnp.sum((x - mean) ** 2 * w[..., None], 0) / safe
+    mean = total(x * w[..., None]) / safe
+    var = total((x - mean) ** 2 * w[..., None]) / safe
     total = stats["count"] + count
     delta = mean - stats["mean"]
     new_mean = stats["mean"] + delta * (count / total)[:, None]

@@ -10,17 +10,27 @@ trained on the steps where its crane has a lift), or one shared network (``share
 Actions are a Gaussian clipped to [-1, 1] by the environment (see ``networks``). The batch holds
 ``rows`` rows per crane slot; a stage's lanes (``liftpath.learn.lanes``) fill them, so that in C1
 and C2 no network runs on the steps of a crane that does not work.
+
+Data parallel: with ``devices`` > 1 the environments are split over that many devices (on a CPU,
+one per core: ``jax_num_cpu_devices``). Each device steps its share, computes its advantages and
+draws its minibatches from it; every sum over the batch (losses, gradients, statistics, episode
+figures) is summed over the devices, so the networks stay the same on all of them.
 """
 
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable
 from dataclasses import dataclass, field, fields
 
 import chex
 import jax
 import jax.numpy as jnp
+import numpy as np
 import optax
+from jax.flatten_util import ravel_pytree
+from jax.sharding import Mesh, NamedSharding
+from jax.sharding import PartitionSpec as P
 
 from liftpath.env.core import DualCraneEnv
 from liftpath.env.observe import OBS_SIZE
@@ -145,15 +155,16 @@ class TrainState:
     imitation: dict = field(default_factory=dict)  # demo buffer (n, M, ...), discriminators
 
 
+AXIS = "envs"
+"""the mesh axis a data-parallel PPO splits its environments along"""
+
+
 def _active(env_state: EnvState, n: int) -> chex.Array:
     return jax.vmap(lambda row: unpack_task(row, n).active)(env_state.task_row)
 
 
-def _merge(stats: dict, x: chex.Array, w: chex.Array) -> dict:
-    """Running mean/var (n,) of x (..., n) with weights w."""
-    count = jnp.sum(w, 0)
-    mean = jnp.sum(x * w, 0) / jnp.maximum(count, 1.0)
-    var = jnp.sum((x - mean) ** 2 * w, 0) / jnp.maximum(count, 1.0)
+def _merge(stats: dict, count: chex.Array, mean: chex.Array, var: chex.Array) -> dict:
+    """Running mean/var (n,) merged with a batch's count, mean and variance (n,) (Chan et al.)."""
     total = stats["count"] + count
     delta = mean - stats["mean"]
     m2 = stats["var"] * stats["count"] + var * count + delta**2 * stats["count"] * count / total
@@ -169,15 +180,24 @@ class PPO:
     """The pieces of a PPO run for one environment configuration (shapes fixed, values free).
 
     ``env`` is one environment (every crane trains) or a stage's ``Lanes``; the ``params`` of
-    every method are then one EnvParams or the stage's LaneParams."""
+    every method are then one EnvParams or the stage's LaneParams. ``devices``: how many devices
+    ``updates`` and ``bc_updates`` split the environments over (see the module's docstring)."""
 
-    def __init__(self, config: PPOConfig, env: DualCraneEnv | Lanes) -> None:
+    def __init__(self, config: PPOConfig, env: DualCraneEnv | Lanes, devices: int = 1) -> None:
         self.cfg = config
         self.lanes = env if isinstance(env, Lanes) else Lanes.whole(env)
         self.n = self.lanes.n_slots
         self.envs_per_lane = self.lanes.per_lane(config.num_envs)
-        self.rows = self.envs_per_lane * config.num_steps
-        """rows of each update's batch per crane slot"""
+        if self.envs_per_lane % devices or (devices > 1 and config.gail.strength > 0):
+            raise ValueError(
+                f"{devices} devices: {self.envs_per_lane} environments a lane do not split "
+                "evenly, or GAIL trains (its discriminators run on one device)"
+            )
+        self.devices = devices
+        self.local_envs = self.envs_per_lane // devices
+        """environments of each lane on each device"""
+        self.rows = self.local_envs * config.num_steps
+        """rows of each update's batch per crane slot on each device"""
         self.tx = optax.chain(
             optax.clip_by_global_norm(config.max_grad_norm),
             optax.adam(self._learning_rate(), eps=1e-5),
@@ -196,6 +216,53 @@ class PPO:
         begin = int(cfg.lr_falls_from * per_env_step)
         span = max(int((cfg.lr_falls_to - cfg.lr_falls_from) * per_env_step), 1)
         return optax.linear_schedule(cfg.lr, cfg.lr_final, span, begin)
+
+    # ACROSS DEVICES
+
+    def _total(self, x: chex.Array) -> chex.Array:
+        """The sum over the leading (environment or row) axis, over every device's share."""
+        return self._all(jnp.sum(x, 0))
+
+    def _all(self, tree: object) -> object:
+        """Per-device sums (or each device's part of a mean) added up over the devices, in one
+        exchange: a sum across devices costs about as much for one number as for thousands."""
+        if self.devices == 1:
+            return tree
+        flat, unflatten = ravel_pytree(tree)
+        return unflatten(jax.lax.psum(flat, AXIS))
+
+    def _own(self, key: chex.PRNGKey) -> chex.PRNGKey:
+        """A key of this device's own: its environments draw their own noise and resets."""
+        return jax.random.fold_in(key, jax.lax.axis_index(AXIS)) if self.devices > 1 else key
+
+    def _specs(self, ts: TrainState) -> TrainState:
+        """Partition specs of a TrainState: the environments' leaves split, the rest whole."""
+        split = jax.tree_util.tree_map(lambda _: P(AXIS), (ts.env_state, ts.obs, ts.ret_acc))
+        whole = jax.tree_util.tree_map(lambda _: P(), ts)
+        return whole.replace(env_state=split[0], obs=split[1], ret_acc=split[2])
+
+    def data_parallel(self, fn: Callable) -> Callable:
+        """``fn(ts, params) -> (ts, metrics)`` jitted; with several devices, run by each on its
+        share of the environments (``ts`` from ``init`` or a checkpoint is placed on them)."""
+        if self.devices == 1:
+            return jax.jit(fn)
+        mesh = Mesh(np.array(jax.devices()[: self.devices]), (AXIS,))
+
+        def spread(ts: TrainState, params: object) -> tuple:
+            specs = self._specs(ts)
+            body = jax.shard_map(
+                fn, mesh=mesh, in_specs=(specs, P()), out_specs=(specs, P()), check_vma=False
+            )
+            return body(ts, params)
+
+        jitted = jax.jit(spread)
+
+        def call(ts: TrainState, params: object) -> tuple:
+            placed = jax.tree_util.tree_map(lambda s: NamedSharding(mesh, s), self._specs(ts))
+            whole = NamedSharding(mesh, P())
+            return jitted(jax.device_put(ts, placed), jax.device_put(params, whole))
+
+        return call
 
     # INITIALISE
 
@@ -277,7 +344,7 @@ class PPO:
         keys = jax.random.split(key, len(self.lanes.lanes))
         for i, (lane, p) in enumerate(zip(self.lanes.lanes, params, strict=True)):
             step = jax.vmap(lane.env.step, in_axes=(0, 0, 0, None))
-            ks = jax.random.split(keys[i], self.envs_per_lane)
+            ks = jax.random.split(keys[i], self.local_envs)
             outs.append(step(ks, env_state[i], self.lanes.to_lane(i, action), p))
 
         each = self.lanes.broadcast_to_slots
@@ -325,14 +392,14 @@ class PPO:
         floor = self._floor(ts.update)
 
         def body(carry: tuple, _: None) -> tuple:
-            env_state, obs, ret_acc, ret_stats, key = carry
+            env_state, obs, ret_acc, key = carry
             key, k_act, k_mix, k_step = jax.random.split(key, 4)
             mask = self._mask(env_state)
             mean, log_std, value = self._apply(ts.nets, ts.stats, obs, floor)
             action = mean + jnp.exp(log_std) * jax.random.normal(k_act, mean.shape)
             if teacher:
                 expert = self._expert(env_state, params)
-                use = jax.random.uniform(k_mix, (self.envs_per_lane, 1, 1)) < beta
+                use = jax.random.uniform(k_mix, (self.local_envs, 1, 1)) < beta
                 executed = jnp.where(use, expert, action)
             else:
                 expert = action
@@ -346,7 +413,7 @@ class PPO:
                 working = gaillib.working_steps(mask, obs, ts.imitation["buffer"])
                 reward = gaillib.mix_reward(reward, bonus, working, cfg.gail.strength)
             ret_acc = ret_acc * cfg.gamma + reward
-            ret_stats = _merge(ret_stats, ret_acc, mask.astype(jnp.float32))
+            discounted = ret_acc
             ret_acc = jnp.where(done, 0.0, ret_acc)
             out = (
                 episode
@@ -360,20 +427,30 @@ class PPO:
                     "mask": mask,
                 }
                 | ({"expert": expert} if teacher else {})
+                | ({"discounted": discounted} if cfg.normalize_reward else {})
             )
-            return (env_state2, obs2, ret_acc, ret_stats, key), out
+            return (env_state2, obs2, ret_acc, key), out
 
         key, k_roll = jax.random.split(ts.key)
-        carry = (ts.env_state, ts.obs, ts.ret_acc, ts.ret_stats, k_roll)
-        (env_state, obs, ret_acc, ret_stats, _), traj = jax.lax.scan(
-            body, carry, None, length=cfg.num_steps
-        )
+        carry = (ts.env_state, ts.obs, ts.ret_acc, self._own(k_roll))
+        (env_state, obs, ret_acc, _), traj = jax.lax.scan(body, carry, None, length=cfg.num_steps)
         ts = ts.replace(env_state=env_state, obs=obs, ret_acc=ret_acc, key=key)
         if cfg.normalize_reward:
+            ret_stats = self._return_stats(ts.ret_stats, traj.pop("discounted"), traj["mask"])
             ts = ts.replace(ret_stats=ret_stats)
             scale = jnp.sqrt(ret_stats["var"] + 1e-8)
             traj["reward"] = jnp.clip(traj["reward"] / scale, -cfg.reward_clip, cfg.reward_clip)
         return ts, traj
+
+    def _return_stats(self, stats: dict, discounted: chex.Array, mask: chex.Array) -> dict:
+        """The running statistics of the discounted return (n,) merged with each rollout step's
+        returns (T, M, n) in turn: two exchanges between devices a rollout, not six a step."""
+        w = mask.astype(jnp.float32)
+        count, total = self._all((jnp.sum(w, 1), jnp.sum(discounted * w, 1)))
+        mean = total / jnp.maximum(count, 1.0)
+        spread = self._all(jnp.sum((discounted - mean[:, None]) ** 2 * w, 1))
+        var = spread / jnp.maximum(count, 1.0)
+        return jax.lax.scan(lambda s, step: (_merge(s, *step), None), stats, (count, mean, var))[0]
 
     # CALCULATE ADVANTAGE
 
@@ -403,13 +480,14 @@ class PPO:
         def minibatch(carry: tuple, mb: dict) -> tuple:
             nets, opt_state = carry
             (_, aux), grads = grad_fn(nets, ts.stats, mb)
+            grads, aux = self._all((grads, aux))
             updates, opt_state = tx.update(grads, opt_state, nets)
             return (optax.apply_updates(nets, updates), opt_state), aux
 
         def epoch(carry: tuple, key: chex.PRNGKey) -> tuple:
-            rows = self._minibatch_rows(key)
+            rows = self._minibatch_rows(self._own(key))
             mbs = jax.tree_util.tree_map(lambda x: x[rows], batch)
-            return jax.lax.scan(minibatch, carry, mbs)
+            return jax.lax.scan(minibatch, carry, self._weigh(mbs))
 
         key, k_ep = jax.random.split(ts.key)
         (nets, opt_state), aux = jax.lax.scan(
@@ -419,6 +497,20 @@ class PPO:
             jnp.mean, aux
         )
 
+    def _weigh(self, mbs: dict) -> dict:
+        """An epoch's minibatches (K, rows, ...) with each one's working rows per crane slot
+        (``weight``, (K, n), counted over every device) and its advantages normalised over
+        them: computed before the gradients, so that the loss itself exchanges nothing."""
+        w = mbs["mask"].astype(jnp.float32)
+        if "adv" not in mbs:
+            return mbs | {"weight": self._all(jnp.sum(w, 1))}
+        adv = mbs["adv"]
+        weight, adv_sum = self._all((jnp.sum(w, 1), jnp.sum(adv * w, 1)))
+        count = jnp.maximum(weight, 1.0)[:, None]
+        mean = adv_sum[:, None] / count
+        std = jnp.sqrt(self._all(jnp.sum((adv - mean) ** 2 * w, 1))[:, None] / count) + 1e-8
+        return mbs | {"weight": weight, "adv": (adv - mean) / std}
+
     def _minibatch_rows(self, key: chex.PRNGKey) -> chex.Array:
         """(num_minibatches, rows / num_minibatches) a random split of the batch's rows (step t
         of environment e is row t * envs + e). Each minibatch holds every step of the rollout,
@@ -427,7 +519,7 @@ class PPO:
         them twice, a fifth of the epochs' time. Environments that do not split into equal
         groups fall back to that permutation."""
         cfg = self.cfg
-        steps, envs, count = cfg.num_steps, self.envs_per_lane, cfg.num_minibatches
+        steps, envs, count = cfg.num_steps, self.local_envs, cfg.num_minibatches
         if envs % count:
             return jax.random.permutation(key, self.rows).reshape(count, -1)
         groups = jnp.argsort(jax.random.bits(key, (envs,))).reshape(count, envs // count)
@@ -440,15 +532,13 @@ class PPO:
         mean, log_std, value = self._apply(nets, stats, mb["obs"], floor)
         logp = nn.log_prob(mean, log_std, mb["action"])
         w = mb["mask"].astype(jnp.float32)  # (M, n)
-        count = jnp.maximum(jnp.sum(w, 0), 1.0)
+        count = jnp.maximum(mb["weight"], 1.0)
 
         def masked_mean(x: chex.Array) -> chex.Array:
+            """This device's part of the minibatch's mean (the devices' parts add up to it)."""
             return jnp.sum(x * w, 0) / count
 
-        adv = mb["adv"]
-        adv_mean = masked_mean(adv)
-        adv_std = jnp.sqrt(masked_mean((adv - adv_mean) ** 2)) + 1e-8
-        adv = (adv - adv_mean) / adv_std
+        adv = mb["adv"]  # normalised (``_weigh``)
         ratio = jnp.exp(logp - mb["logp"])
         pg = -jnp.minimum(ratio * adv, jnp.clip(ratio, 1 - cfg.clip_eps, 1 + cfg.clip_eps) * adv)
         v_loss = 0.5 * (value - mb["ret"]) ** 2
@@ -456,8 +546,7 @@ class PPO:
         beyond = jnp.sum(jax.nn.relu(jnp.abs(mean) - cfg.bound_soft) ** 2, -1)
         per_crane = masked_mean(pg) + cfg.vf_coef * masked_mean(v_loss) - cfg.ent_coef * ent
         per_crane += cfg.bound_coef * masked_mean(beyond)
-        used = jnp.sum(w, 0) > 0
-        total = jnp.sum(jnp.where(used, per_crane, 0.0))
+        total = jnp.sum(jnp.where(mb["weight"] > 0, per_crane, 0.0))
         aux = {
             "policy_loss": jnp.mean(masked_mean(pg)),
             "value_loss": jnp.mean(masked_mean(v_loss)),
@@ -470,31 +559,27 @@ class PPO:
     def _bc_loss(self, nets: dict, stats: dict, mb: dict) -> tuple:
         mean, _, value = nn.apply(nets, stats, mb["obs"])
         w = mb["mask"].astype(jnp.float32)
-        count = jnp.maximum(jnp.sum(w), 1.0)
+        count = jnp.maximum(jnp.sum(mb["weight"]), 1.0)
         bc = jnp.sum(jnp.mean((mean - mb["expert"]) ** 2, -1) * w) / count
         v_loss = jnp.sum(0.5 * (value - mb["ret"]) ** 2 * w) / count
         return bc + self.cfg.vf_coef * v_loss, {"bc_loss": bc, "value_loss": v_loss}
 
     def _finish(self, ts: TrainState, traj: dict) -> TrainState:
         if self.cfg.normalize_obs:
-            ts = ts.replace(stats=nn.update_stats(ts.stats, traj["obs"], traj["mask"]))
+            stats = nn.update_stats(ts.stats, traj["obs"], traj["mask"], self._total)
+            ts = ts.replace(stats=stats)
         return ts.replace(update=ts.update + 1)
 
-    @staticmethod
-    def _episode_metrics(traj: dict) -> dict:
+    def _episode_metrics(self, traj: dict) -> dict:
         """Means over the episodes that ended in the rollout."""
         done = traj["ep_end"].astype(jnp.float32)
-        n_done = jnp.sum(done)
-        safe = jnp.maximum(n_done, 1.0)
-        return {"episodes": n_done} | {
-            k: jnp.sum(traj[f] * done) / safe
-            for k, f in (
-                ("return", "ep_return"),
-                ("length", "ep_length"),
-                ("success", "success"),
-                ("collision", "collision"),
-            )
+        names = {"return": "ep_return", "length": "ep_length"} | {
+            k: k for k in ("success", "collision")
         }
+        n_done, sums = self._all(
+            (jnp.sum(done), {k: jnp.sum(traj[f] * done) for k, f in names.items()})
+        )
+        return {"episodes": n_done} | {k: x / jnp.maximum(n_done, 1.0) for k, x in sums.items()}
 
     def update(self, ts: TrainState, env_params: EnvParams) -> tuple[TrainState, dict]:
         """One PPO update: a rollout, GAE, the clipped-objective epochs (with the cloning loss of
@@ -508,8 +593,8 @@ class PPO:
         if "buffer" in ts.imitation and cfg.bc.strength > 0:
             key, k_demo = jax.random.split(ts.key)
             ts = ts.replace(key=key)
-            shape = (cfg.num_steps, self.envs_per_lane)
-            batch |= bclib.sample_rows(ts.imitation["buffer"], k_demo, shape)
+            shape = (cfg.num_steps, self.local_envs)
+            batch |= bclib.sample_rows(ts.imitation["buffer"], self._own(k_demo), shape)
             weight = bclib.weight_at(cfg.bc, ts.update.astype(jnp.float32) * cfg.batch_size)
             loss_fn = self._with_bc(weight, floor)
             extra["bc_weight"] = weight
@@ -527,6 +612,7 @@ class PPO:
             cloning = bclib.bc_loss(
                 nets, stats, mb["demo_obs"], mb["demo_action"], mb["demo_weight"], self.cfg.bc.loss
             )
+            cloning = cloning / self.devices  # each device's part of the devices' mean
             return total + weight * cloning, aux | {"bc_demo_loss": cloning}
 
         return loss

@@ -221,12 +221,13 @@ class Curriculum:
         lanes, pools = self._lanes(stage, task_seed, cfg.n_tasks)
         params = self._starts(stage, lanes, pools, task_seed, 0)
         eval_env, eval_params = self._env(stage, cfg.eval_seed + index, cfg.eval_episodes)
-        jitted = _compiled(pcfg, lanes, eval_env, cfg.eval_episodes, cfg.updates_per_chunk)
+        devices = _devices(pcfg, lanes)
+        jitted = _compiled(pcfg, lanes, eval_env, cfg.eval_episodes, cfg.updates_per_chunk, devices)
         check = functools.partial(
             self._check, scfg=scfg, clock=clock, eval_fn=jitted.evaluate, params=eval_params
         )
         key = jax.random.fold_in(jax.random.PRNGKey(cfg.seed), index)
-        run = _StageRun(stage=stage, results=results)
+        run = _StageRun(stage=stage, results=results, devices=devices)
         if resumed is None:
             demos, run.imitation = self._stage_demos(stage, index, pcfg.demo_buffer)
             run.ts = jitted.init(key, params, carry, demos)
@@ -310,7 +311,7 @@ class Curriculum:
         ``min_env_steps`` and the best policy so far meets the criterion), and the policy kept
         if it is the best so far (criterion met, then success, then fewer collisions; the earlier
         policy on a tie)."""
-        theta = (run.ts.nets, run.ts.stats)
+        theta = jax.device_get((run.ts.nets, run.ts.stats))  # off the training's devices
         with clock.measure("eval_s"):
             summary = summarise(params, jax.device_get(eval_fn(theta, params)))
         figures = {
@@ -345,6 +346,7 @@ class Curriculum:
             "criterion": {"success": scfg.success, "max_collision": scfg.max_collision},
             "env_steps": int(run.steps),
             "bc_env_steps": int(run.bc_steps),
+            "devices": run.devices,
             **timing,
             "steps_per_second": round(run.steps / max(timing["wall_s"], 1e-9), 1),
             "train_steps_per_second": round(run.steps / max(timing["train_s"], 1e-9), 1),
@@ -592,17 +594,31 @@ def _make_lanes(spec: _EnvSpec) -> tuple:
     )
 
 
+def _devices(config: PPOConfig, lanes: Lanes) -> int:
+    """How many devices PPO splits its environments over: every local one (``liftpath train``
+    makes one a CPU core), or one where GAIL trains or the environments do not split evenly."""
+    n = jax.local_device_count()
+    if n == 1 or config.gail.strength > 0 or lanes.per_lane(config.num_envs) % n:
+        return 1
+    return n
+
+
 @functools.lru_cache(maxsize=16)
 def _compiled(
-    config: PPOConfig, lanes: Lanes, eval_env: DualCraneEnv, n_eval: int, per_chunk: int
+    config: PPOConfig,
+    lanes: Lanes,
+    eval_env: DualCraneEnv,
+    n_eval: int,
+    per_chunk: int,
+    devices: int = 1,
 ) -> _Programs:
     """The jitted programs of one PPO config (environment values are arguments, so stages with
     the same shapes share one compilation)."""
-    ppo = PPO(config, lanes)
+    ppo = PPO(config, lanes, devices)
     return _Programs(
         init=ppo.init,  # not jitted: jitted, a C1 run of seed 1 hung in XLA at its first check
-        chunk=jax.jit(lambda ts, p: ppo.updates(ts, p, per_chunk)),
-        bc=jax.jit(lambda ts, p: ppo.bc_updates(ts, p, config.bc_updates)),
+        chunk=ppo.data_parallel(lambda ts, p: ppo.updates(ts, p, per_chunk)),
+        bc=ppo.data_parallel(lambda ts, p: ppo.bc_updates(ts, p, config.bc_updates)),
         pretrain=jax.jit(ppo.pretrain),
         evaluate=episode_runner(eval_env, network_policy, n_eval),
     )
@@ -679,6 +695,8 @@ class _StageRun:
 
     stage: str
     results: dict
+    devices: int = 1
+    """devices PPO split the environments over"""
     ts: TrainState | None = None
     chunk: int = 0
     bc_steps: int = 0
