@@ -444,7 +444,7 @@ class PPO:
 
     def _return_stats(self, stats: dict, discounted: chex.Array, mask: chex.Array) -> dict:
         """The running statistics of the discounted return (n,) merged with each rollout step's
-        returns (T, M, n) in turn: two exchanges between devices a rollout, not six a step."""
+        returns (T, M, n) in turn: two exchanges between devices a rollout, not three a step."""
         w = mask.astype(jnp.float32)
         count, total = self._all((jnp.sum(w, 1), jnp.sum(discounted * w, 1)))
         mean = total / jnp.maximum(count, 1.0)
