@@ -595,12 +595,12 @@ def _make_lanes(spec: _EnvSpec) -> tuple:
 
 
 def _devices(config: PPOConfig, lanes: Lanes) -> int:
-    """How many devices PPO splits its environments over: every local one (``liftpath train``
-    makes one a CPU core), or one where GAIL trains or the environments do not split evenly."""
-    n = jax.local_device_count()
-    if n == 1 or config.gail.strength > 0 or lanes.per_lane(config.num_envs) % n:
+    """How many devices PPO splits its environments over: the most of the local ones
+    (``liftpath train`` makes one a CPU core) that share them evenly; one where GAIL trains."""
+    if config.gail.strength > 0:
         return 1
-    return n
+    envs = lanes.per_lane(config.num_envs)
+    return max(n for n in range(1, jax.local_device_count() + 1) if envs % n == 0)
 
 
 @functools.lru_cache(maxsize=16)
