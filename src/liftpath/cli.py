@@ -298,7 +298,7 @@ def use_compilation_cache() -> Path | None:
 
 def use_host_devices() -> int | None:
     """Make each CPU core a JAX device of its own, so that ``liftpath train`` splits its
-    environments over the cores (``learn.ppo``: 1.2-1.3x the update calls' steps/s on two cores
+    environments over the cores (``learn.ppo``: 1.1-1.2x the update calls' steps/s on two cores
     against XLA's own split of each kernel). One-device programs run as before.
 
     ``JAX_NUM_CPU_DEVICES`` (or XLA_FLAGS' ``--xla_force_host_platform_device_count``) chooses
