@@ -17,7 +17,7 @@ from liftpath.env.tasks import random_lift_tasks
 from liftpath.errors import LiftpathError
 from liftpath.learn import checkpoint, operator
 from liftpath.learn.config import config_from_dict, load_config
-from liftpath.learn.evaluate import evaluate, scripted_policy
+from liftpath.learn.evaluate import evaluate, scripted_policy, summarise
 from liftpath.learn.ppo import PPO, PPOConfig
 from liftpath.learn.runner import Curriculum
 from liftpath.learn.tensorboard import SummaryWriter, read_scalars
@@ -365,10 +365,31 @@ def test_evaluation_of_the_scripted_operator_matches_a_hand_computation(site):
     assert result["success_rate"] == 1.0 and result["collision_rate"] == 0.0
     assert result["mean_lift_time_s"] == pytest.approx(np.mean(times))
     assert result["lift_time_ratio"] == pytest.approx(np.mean(ratios), rel=1e-5)
+    assert result["success_by_crane"] == [1.0, 1.0]  # one case-study lift each
     assert result["min_external_clearance_m"] == pytest.approx(least)
     assert result["min_external_clearance_outside_m"] == pytest.approx(outside)
     assert outside >= 0.6 > least  # the set-down corridor's exemption is used, and only there
     assert result["min_internal_clearance_m"] is None  # C1: the other crane is not on site
+
+
+def test_success_by_crane_counts_each_crane_over_its_own_lifts():
+    _, params = lenv.make(stage="c1", n_tasks=8, seed=3)
+    active = np.asarray(params.tasks.active)
+    first = active[:, 0]
+    assert first.any() and (~first).any()
+    n = len(first)
+    episodes = {
+        "task": np.arange(n),
+        "success": ~first,  # every lift of TowerCrane2 succeeds, none of TowerCrane1's
+        "released_at": np.full((n, 2), 100),
+        **{k: np.zeros(n) for k in ("collision", "min_external", "min_external_outside")},
+        "min_internal": np.full(n, np.inf),
+        "interventions": np.zeros(n),
+        "length": np.full(n, 100),
+    }
+    assert summarise(params, episodes)["success_by_crane"] == [0.0, 1.0]
+    only_first = {k: v[first] for k, v in episodes.items()}
+    assert summarise(params, only_first)["success_by_crane"] == [0.0, None]
 
 
 def test_the_time_optimal_bound_uses_trapezoidal_and_triangular_profiles():

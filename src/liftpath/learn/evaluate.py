@@ -15,6 +15,9 @@ noise. Reported over all episodes:
   successful episodes (one lift per moving crane);
 - ``lift_time_ratio``: mean over those lifts of lift time / ``lower_bound_time`` (each axis at its
   limits, no obstacles; see ``liftpath.plan.timing``);
+- ``success_by_crane``: per crane, the success rate of the episodes in which it has a lift (None
+  for a crane that has none), so that a network that learned one crane's lifts and not the
+  other's shows;
 - ``shield_interventions``: steps in which the anti-collision shield (``liftpath.shield``)
   changed a command (0 without one), out of ``steps``, the steps of every episode.
 """
@@ -144,6 +147,10 @@ def summarise(params: EnvParams, episodes: dict[str, np.ndarray]) -> dict[str, f
         m = float(np.min(x))
         return None if not np.isfinite(m) else m
 
+    by_crane = [
+        float(np.mean(episodes["success"][active[:, k]])) if active[:, k].any() else None
+        for k in range(active.shape[1])
+    ]
     return {
         "episodes": n_ep,
         "success_rate": float(np.mean(episodes["success"])),
@@ -153,6 +160,7 @@ def summarise(params: EnvParams, episodes: dict[str, np.ndarray]) -> dict[str, f
         "min_internal_clearance_m": least(episodes["min_internal"]),
         "mean_lift_time_s": float(np.mean(times)) if times else None,
         "lift_time_ratio": float(np.mean(ratios)) if ratios else None,
+        "success_by_crane": by_crane,
         "shield_interventions": int(np.sum(episodes["interventions"])),
         "steps": int(np.sum(episodes["length"])),
     }
