@@ -496,7 +496,12 @@ def free_bearings(env: DualCraneEnv, params: EnvParams) -> chex.Array:
             [jnp.stack([passable(state, k, False), passable(state, k, True)]) for k in range(n)]
         )
 
-    return jax.vmap(table)(jnp.arange(params.task_table.shape[0]))
+    # in batches of tasks: all at once, a pool of 4,096 tasks would take 64 GB
+    return jax.lax.map(table, jnp.arange(params.task_table.shape[0]), batch_size=FREE_BATCH)
+
+
+FREE_BATCH = 32
+"""tasks whose bearing tables ``free_bearings`` computes at once"""
 
 
 def slew_is_free(free: chex.Array, start: chex.Array, end: chex.Array) -> chex.Array:
