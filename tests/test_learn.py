@@ -511,3 +511,43 @@ def test_the_learning_rate_falls_between_the_env_steps_the_config_names():
     assert at[15_360] == pytest.approx(5.5e-4)
     assert at[30_720] == pytest.approx(1e-4)
     assert PPO(dataclasses.replace(cfg, lr_final=None), env)._learning_rate() == 1e-3
+
+
+def test_a_rehearsing_stage_hands_on_the_policy_that_keeps_the_earlier_stages_too(tmp_path):
+    from types import SimpleNamespace
+
+    from liftpath.learn.config import StageConfig
+    from liftpath.learn.runner import _Clock, _StageRun
+
+    _, params = lenv.make(stage="c1", n_tasks=8, seed=3)
+    own = {"A": 8, "B": 7}  # successes in 8 held-out lifts of the stage itself ...
+    earlier = {"A": 0, "B": 8}  # ... and of the stage it rehearses
+
+    def canned(successes):
+        def run(theta, _params):
+            n = 8
+            return {
+                "task": np.arange(n),
+                "success": np.arange(n) < successes[theta[0]],
+                "released_at": np.full((n, 2), 100),
+                "collision": np.zeros(n, bool),
+                **{k: np.ones(n) for k in ("min_external", "min_external_outside")},
+                "min_internal": np.full(n, np.inf),
+                "interventions": np.zeros(n),
+                "length": np.full(n, 100),
+            }
+
+        return run
+
+    curriculum = Curriculum(config_from_dict(TINY_RUN), tmp_path, ["c3"])
+    run = _StageRun(stage="c3", results={})
+    scfg = StageConfig(success=0.8, max_collision=0.0)
+    for name in ("A", "B"):
+        run.ts = SimpleNamespace(nets=name, stats=0)
+        figures, _ = curriculum._check(
+            run, scfg, _Clock(), canned(own), params, steps=1,
+            rehearsed={"c1": (canned(earlier), params)},
+        )  # fmt: skip
+        assert figures["c1_success"] == earlier[name] / 8
+    assert run.best[0] == "B"  # both meet the criterion; A forgot C1
+    assert run.best_summary["rehearsed"]["c1"]["success_rate"] == 1.0

@@ -41,6 +41,7 @@ import numpy as np
 
 from liftpath.env.core import DualCraneEnv, _resolve_site, make
 from liftpath.env.reward import PRESETS, RewardConfig
+from liftpath.env.tasks import STAGES
 from liftpath.errors import LiftpathError
 from liftpath.files import atomic_write
 from liftpath.learn import checkpoint
@@ -224,7 +225,12 @@ class Curriculum:
         devices = _devices(pcfg, lanes)
         jitted = _compiled(pcfg, lanes, eval_env, cfg.eval_episodes, cfg.updates_per_chunk, devices)
         check = functools.partial(
-            self._check, scfg=scfg, clock=clock, eval_fn=jitted.evaluate, params=eval_params
+            self._check,
+            scfg=scfg,
+            clock=clock,
+            eval_fn=jitted.evaluate,
+            params=eval_params,
+            rehearsed=self._rehearsed_checks(stage, scfg),
         )
         key = jax.random.fold_in(jax.random.PRNGKey(cfg.seed), index)
         run = _StageRun(stage=stage, results=results, devices=devices)
@@ -298,6 +304,18 @@ class Curriculum:
             last or since >= self.config.eval_every_steps or (met and steps >= scfg.min_env_steps)
         )
 
+    def _rehearsed_checks(self, stage: str, scfg: StageConfig) -> dict[str, tuple]:
+        """(episode runner, held-out params) of each earlier stage a stage rehearses: the same
+        held-out lifts those stages checked on in a whole curriculum."""
+        if not scfg.rehearse:
+            return {}
+        cfg, checks = self.config, {}
+        for earlier in STAGES[: STAGES.index(stage)]:
+            seed = cfg.eval_seed + STAGES.index(earlier)
+            env, params = self._env(earlier, seed, cfg.eval_episodes)
+            checks[earlier] = (episode_runner(env, network_policy, cfg.eval_episodes), params)
+        return checks
+
     def _check(
         self,
         run: _StageRun,
@@ -306,14 +324,24 @@ class Curriculum:
         eval_fn: Callable,
         params: object,
         steps: int,
+        rehearsed: dict[str, tuple] | None = None,
     ) -> tuple[dict, bool]:
         """One held-out success check: its figures, whether the stage may end (it has trained
         ``min_env_steps`` and the best policy so far meets the criterion), and the policy kept
         if it is the best so far (criterion met, then success, then fewer collisions; the earlier
-        policy on a tie)."""
+        policy on a tie). A stage that rehearses earlier stages also checks their held-out lifts
+        (``rehearsed``) and ranks by the mean success over its own and theirs: the network it
+        hands on must keep them (ranked on C3 lifts alone, a C3 stage handed on a policy that
+        did 0.3 % of C1's, where its last one did 98.6 %)."""
         theta = jax.device_get((run.ts.nets, run.ts.stats))  # off the training's devices
         with clock.measure("eval_s"):
             summary = summarise(params, jax.device_get(eval_fn(theta, params)))
+            earlier = {
+                s: summarise(p, jax.device_get(fn(theta, p)))
+                for s, (fn, p) in (rehearsed or {}).items()
+            }
+        if earlier:
+            summary = summary | {"rehearsed": earlier}
         figures = {
             "env_steps": steps,
             "success": summary["success_rate"],
@@ -323,11 +351,13 @@ class Curriculum:
         }
         for k in EVAL_KEYS:
             run.evals[k].append(figures[k])
+        figures |= {f"{s}_success": e["success_rate"] for s, e in earlier.items()}
         meets = (
             summary["success_rate"] >= scfg.success
             and summary["collision_rate"] <= scfg.max_collision
         )
-        score = (float(meets), summary["success_rate"], -summary["collision_rate"])
+        kept = [summary["success_rate"], *(e["success_rate"] for e in earlier.values())]
+        score = (float(meets), float(np.mean(kept)), -summary["collision_rate"])
         if score > run.best_score:
             run.best, run.best_score, run.best_summary = theta, score, summary
         return figures, run.best_score[0] == 1.0 and steps >= scfg.min_env_steps
