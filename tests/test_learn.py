@@ -551,3 +551,15 @@ def test_a_rehearsing_stage_hands_on_the_policy_that_keeps_the_earlier_stages_to
         assert figures["c1_success"] == earlier[name] / 8
     assert run.best[0] == "B"  # both meet the criterion; A forgot C1
     assert run.best_summary["rehearsed"]["c1"]["success_rate"] == 1.0
+
+
+def test_a_rehearsing_stage_checks_the_held_out_lifts_of_the_stages_it_rehearses(tmp_path):
+    config = config_from_dict(TINY_RUN | {"stages": {"c2": {"rehearse": 0.5}}})
+    curriculum = Curriculum(config, tmp_path, ["c2"])
+    assert curriculum._rehearsed_checks("c1", config.stages["c1"]) == {}  # nothing to rehearse
+    checks = curriculum._rehearsed_checks("c2", config.stages["c2"])
+    assert list(checks) == ["c1"]
+    _, params = checks["c1"]
+    _, c1_params = curriculum._env("c1", config.eval_seed, config.eval_episodes)  # C1's own
+    np.testing.assert_array_equal(params.task_table, c1_params.task_table)
+    assert not np.asarray(params.tasks.present).all()  # C1 lifts: the other crane off site
