@@ -404,27 +404,3 @@ def test_the_shaped_reward_pays_a_loaded_slew_round_the_parked_crane_not_into_it
         info = env.step(jax.random.PRNGKey(0), state, action, params)[-1]
         progress.append(float(info["reward_terms"][k[i], TERMS.index("cr_p")]))
     assert progress[0] < 0 < progress[1]  # into the parked crane costs, round it pays
-
-
-def test_the_other_crane_entries_point_from_each_crane_toward_the_other():
-    from liftpath.env.observe import OBS_ENTRIES, in_jib_frame
-    from liftpath.sweep import _dist
-
-    env, params = lenv.make(stage="c3", n_tasks=64, seed=2)
-    states = jax.vmap(lambda i: _initial_state(params, i))(jnp.arange(64))
-    clr = jax.vmap(lambda s: env.clearance(params, s))(states)
-    obs = np.asarray(jax.vmap(lambda s, c: env.observe(params, s, c)[0])(states, clr))
-    near = OBS_ENTRIES.index("other_near_along")
-    cap = env.plan.cap
-    close = np.asarray(clr.internal[:, 0]) < cap
-    assert close.any() and (~close).any()
-    assert np.all(obs[~close, :, near : near + 3] == 0.0)  # past the cap: nothing to say
-    for b in np.flatnonzero(close)[:8]:
-        own, theirs = clr.internal_parts[b, 0]
-        phi = states.q[b, :, 0]
-        for k, (part, other) in enumerate(((own, theirs), (theirs, own))):
-            jib = obs[b, k, near : near + 3]
-            world = in_jib_frame(jnp.asarray(jib)[None], jnp.cos(-phi[k]), jnp.sin(-phi[k]))[0]
-            assert np.linalg.norm(jib) == pytest.approx(1.0, abs=1e-3)
-            moved = part.at[:3].add(0.05 * world)
-            assert float(_dist(moved, other)) < float(_dist(part, other)) - 0.04

@@ -282,7 +282,6 @@ class CappedClearance:
     nearest_obstacle: chex.Array  # (n, 8) components of the nearest obstacle
     internal: chex.Array  # (n_pairs,) least distance between the cranes of each pair, capped [m]
     internal_ok: chex.Array  # (n_pairs,) bool
-    internal_parts: chex.Array  # (n_pairs, 2, 8) components of each pair's closest parts
 
 
 def box_components(boxes: chex.Array) -> chex.Array:
@@ -408,7 +407,7 @@ def capped_clearance(
     # RULES: the load alone may be exempt, inside its approach corridor
     exempt = jnp.any(inside, -1) & loaded
     required = jnp.where((jnp.arange(7) == LOAD)[None] & exempt[:, None], rules[4], rules[0])
-    internal, internal_parts = _internal(parts, exists, plan, n)
+    internal = _internal(parts, exists, plan, n)
     return CappedClearance(
         external=jnp.minimum(nearest, plan.cap),
         external_id=jnp.where(nearest < plan.cap, ident, NOTHING_NEAR),
@@ -419,30 +418,19 @@ def capped_clearance(
         nearest_obstacle=box,
         internal=jnp.minimum(internal, plan.cap),
         internal_ok=internal >= rules[1] - ROUNDING,
-        internal_parts=internal_parts,
     )
 
 
-def _internal(
-    parts: chex.Array, exists: chex.Array, plan: SweepPlan, n: int
-) -> tuple[chex.Array, chex.Array]:
+def _internal(parts: chex.Array, exists: chex.Array, plan: SweepPlan, n: int) -> chex.Array:
     """(n_pairs,) least distance between every pair of cranes, over the pairs of parts that can
-    come within the cap (proven at compile time; FAR where none can), and (n_pairs, 2, 8) the two
-    parts that are closest (crane i's, crane j's; zeros where none can come near)."""
-    least, closest = [], []
+    come within the cap (proven at compile time; FAR where none can)."""
+    out = []
     for i, j in itertools.combinations(range(n), 2):
         pairs = [(a, b) for ci, cj, a, b in plan.internal_pairs if (ci, cj) == (i, j)]
         if not pairs:
-            least.append(jnp.array(FAR))
-            closest.append(jnp.zeros((2, 8)))
+            out.append(jnp.array(FAR))
             continue
         a, b = (jnp.array(x) for x in zip(*pairs, strict=True))
-        d = jnp.where(exists[i, a] & exists[j, b], _dist(parts[i, a], parts[j, b]), FAR)
-        m, k = min_and_index(d)
-        least.append(m)
-        hot = (jnp.arange(a.shape[0]) == k)[:, None]  # a one-hot sum: gathers are slow in vmap
-        pair = (parts[i, a], parts[j, b])
-        closest.append(jnp.stack([jnp.sum(jnp.where(hot, x, 0.0), 0) for x in pair]))
-    if not least:
-        return jnp.zeros((0,)), jnp.zeros((0, 2, 8))
-    return jnp.stack(least), jnp.stack(closest)
+        d = _dist(parts[i, a], parts[j, b])
+        out.append(jnp.min(jnp.where(exists[i, a] & exists[j, b], d, FAR)))
+    return jnp.stack(out) if out else jnp.zeros((0,))

@@ -106,7 +106,6 @@ class DualCraneEnv:
         goal = _target_hook(state) - hook_position(params.cranes, state.q)
         time_left = 1.0 - state.t.astype(jnp.float32) / params.max_steps
         direction = nearest_direction(clr.nearest_part, clr.nearest_obstacle)
-        other_direction = _other_direction(clr, state.q.shape[0])
         obs = observe(
             params.cranes,
             state.q,
@@ -118,7 +117,6 @@ class DualCraneEnv:
             clr.external,
             direction,
             internal,
-            other_direction,
             self.plan.cap,
             goal,
             time_left,
@@ -234,15 +232,6 @@ def _internal_per_crane(clr: object, n: int) -> tuple[chex.Array, chex.Array]:
     if n == 1:
         return jnp.full((1,), 1.0e6), jnp.zeros((1,), bool)
     return jnp.repeat(clr.internal, 2), jnp.repeat(~clr.internal_ok, 2)
-
-
-def _other_direction(clr: object, n: int) -> chex.Array:
-    """(n, 3) each crane's direction from its part nearest the other crane to that crane's
-    nearest part (two cranes: one pair; one crane: zeros)."""
-    if n == 1:
-        return jnp.zeros((1, 3))
-    own, theirs = clr.internal_parts[0]
-    return nearest_direction(jnp.stack([own, theirs]), jnp.stack([theirs, own]))
 
 
 def commanded(state: EnvState, action: chex.Array) -> chex.Array:

@@ -44,7 +44,7 @@ class TowerCraneEnv(gymnasium.Env):
     ``Box(-1, 1, (3,))``: slew, trolley and hoist commands as fractions of each top speed
     (0.8 rpm, 60 m/min, 60 m/min in the case study), rate-limited by the drives' accelerations.
     ## Observation Space
-    ``Box(-1, 1, (45,))``: the layout table of ``liftpath.env.observe`` (units in every row).
+    ``Box(-1, 1, (37,))``: the layout table of ``liftpath.env.observe`` (units in every row).
     ## Rewards
     The paper's Table 1 (and Table 2 in C2); see ``liftpath.env.reward``.
     ## Starting State

@@ -31,7 +31,6 @@ in C1 takes C2 and C3 observations unchanged. Every entry is scaled as below and
 | 36 | this crane's jib height | m | / 100 m |
 | 37, 38 | sin, cos of the other crane's slew less this one's | - | 1 |
 | 39-41 | its hook from this mast and jib, in this jib's frame (along, across, up) | m | /100 m |
-| 42, 43, 44 | toward its part nearest this crane (along jib, across, up) | - | unit |
 
 The target is the pick-up point until the module is attached, then the set-down point. Entries
 28-33 give the hook-to-target vector in metres twice: the coarse one steers across the site, the
@@ -41,9 +40,7 @@ is a true termination (Pardo et al., "Time Limits in Reinforcement Learning", 20
 and 36 tell one network shared by both cranes which crane it drives. Entries 37-41 place the
 other crane's jib and rope in this crane's own frame, where the question a parked crane asks
 (is it on my way round, and on which side) is a sign and a comparison instead of a rotation of
-world-frame angles. Entries 42-44 do for the other crane what 13-15 do for the site: they say
-which way its nearest part lies from this crane's nearest part (a parked jib passed under, over,
-or beside), where entry 25 says only how far; they are 0 where it is past the cap.
+world-frame angles.
 """
 
 from __future__ import annotations
@@ -55,9 +52,9 @@ from liftpath.crane.kinematics import hook_position
 from liftpath.crane.params import CraneParams
 from liftpath.geometry.kernels import distance_components
 
-OBS_SIZE = 45
+OBS_SIZE = 42
 SITE_SCALE = 100.0
-OBS_LAYOUT = "liftpath-obs/4"
+OBS_LAYOUT = "liftpath-obs/3"
 """the name of the layout above, written into exported policies; a change of layout renames it"""
 OBS_ENTRIES = (
     *("sin_slew", "cos_slew", "trolley", "hook_depth"),
@@ -71,7 +68,6 @@ OBS_ENTRIES = (
     *("goal_up_fine", "time_left", "reach", "jib_height"),
     *("other_sin_relative_slew", "other_cos_relative_slew"),
     *("other_hook_along", "other_hook_across", "other_hook_up"),
-    *("other_near_along", "other_near_across", "other_near_up"),
 )
 """short names of the entries, in order"""
 
@@ -107,11 +103,6 @@ def nearest_direction(part: chex.Array, obstacle: chex.Array) -> chex.Array:
     return -grad / jnp.maximum(norm, 1e-6)
 
 
-def in_jib_frame(v: chex.Array, c: chex.Array, s: chex.Array) -> chex.Array:
-    """World vectors (n, 3) as (along the jib, across it, up), for jibs at cos c and sin s."""
-    return jnp.stack([v[:, 0] * c + v[:, 1] * s, v[:, 1] * c - v[:, 0] * s, v[:, 2]], -1)
-
-
 def observe(
     cranes: CraneParams,
     q: chex.Array,
@@ -123,7 +114,6 @@ def observe(
     external: chex.Array,
     direction: chex.Array,
     internal: chex.Array,
-    other_direction: chex.Array,
     cap: float,
     goal: chex.Array,
     time_left: chex.Array,
@@ -131,8 +121,7 @@ def observe(
     """Observations (n, OBS_SIZE) for two cranes (or one: then the other block is zero).
 
     error (n, 3) target minus configuration; external (n,) and internal (n,) capped clearances;
-    direction (n, 3) world-frame unit vectors to the nearest obstacle; other_direction (n, 3) the
-    same to the other crane's nearest part; goal (n, 3) world vectors
+    direction (n, 3) world-frame unit vectors to the nearest obstacle; goal (n, 3) world vectors
     from the hook to its target point [m]; time_left () the fraction of the time limit left.
     """
     n = q.shape[0]
@@ -140,7 +129,8 @@ def observe(
     c, s = jnp.cos(phi), jnp.sin(phi)
     r_max, h_max = cranes.q_max[:, 1], cranes.q_max[:, 2]
     scale_err = jnp.stack([jnp.full_like(r_max, jnp.pi), r_max, h_max], -1)
-    along, across, _ = in_jib_frame(direction, c, s).T
+    along = direction[:, 0] * c + direction[:, 1] * s
+    across = direction[:, 1] * c - direction[:, 0] * s
     beyond = external >= cap
     f = loaded.astype(jnp.float32), done.astype(jnp.float32)
     own = jnp.stack(
@@ -160,7 +150,9 @@ def observe(
         ],
         -1,
     )
-    goal_jib = in_jib_frame(goal, c, s)
+    goal_jib = jnp.stack(
+        [goal[:, 0] * c + goal[:, 1] * s, goal[:, 1] * c - goal[:, 0] * s, goal[:, 2]], -1
+    )
     extra = jnp.concatenate(
         [
             jnp.tanh(goal_jib / GOAL_COARSE_M),
@@ -197,12 +189,13 @@ def observe(
     hook = hook_position(cranes, q)[other] - jnp.concatenate(
         [cranes.base[:, :2], cranes.jib_z[:, None]], -1
     )
-    near = jnp.where((internal >= cap)[:, None], 0.0, in_jib_frame(other_direction, c, s))
-    framed = jnp.concatenate(
+    framed = jnp.stack(
         [
-            jnp.stack([jnp.sin(relative), jnp.cos(relative)], -1),
-            in_jib_frame(hook, c, s) / SITE_SCALE,
-            near,
+            jnp.sin(relative),
+            jnp.cos(relative),
+            (hook[:, 0] * c + hook[:, 1] * s) / SITE_SCALE,
+            (hook[:, 1] * c - hook[:, 0] * s) / SITE_SCALE,
+            hook[:, 2] / SITE_SCALE,
         ],
         -1,
     )

@@ -90,10 +90,7 @@ def sample_observations(rng: np.random.Generator, n: int) -> np.ndarray:
     goal = rng.choice([-1.0, 1.0], (n, 3)) * 10.0 ** u(-2.0, 1.7, (n, 3))  # [m], 1 cm to 50 m
     extra = [*np.tanh(goal.T / GOAL_COARSE_M), *np.tanh(goal.T / GOAL_FINE_M), u(0, 1, n)]
     extra += [u(0.2, 0.6, n), u(0.2, 0.6, n)]  # reach and jib height / 100 m
-    near = rng.normal(size=(n, 3))
-    near /= np.linalg.norm(near, axis=1, keepdims=True)  # toward the other crane's nearest part
     framed = [np.sin(other - phi), np.cos(other - phi), *u(-0.7, 0.7, (2, n)), u(-0.4, 0.1, n)]
-    framed += [*near.T]
     present = flag[:, 2]
     obs = np.stack(own + [t * present for t in theirs] + extra + [t * present for t in framed], 1)
     return np.clip(obs, -1.0, 1.0).astype(np.float32)

@@ -90,7 +90,7 @@ def load_policy(folder: str | Path) -> tuple[dict, dict, dict]:
     return *_grown(tree["nets"], tree["stats"], OBS_SIZE - size), meta
 
 
-EARLIER_LAYOUTS = {37: "liftpath-obs/2", 42: "liftpath-obs/3"}
+EARLIER_LAYOUTS = {37: "liftpath-obs/2"}
 """observation sizes of earlier layouts whose entries are today's first ones: such a policy
 loads with zero weights (and zero statistics) from the entries added since, so it acts as it did"""
 
