@@ -9,6 +9,8 @@ release_distance_from_m: 1.0  # the release tolerance d_off too, from 1 m to the
 eval_episodes: 512      # a criterion met on 256 lifts (96.1 %) gave 92.5 % on 1,000 more
 ppo:
   residual: false
+  share_params: true        # one network for both cranes: C1 97-98 % over three seeds, where one
+                            # network a crane learned its crane's lifts or none (47.9-94.9 %)
   normalize_reward: false   # the shaped reward has a fixed scale
   init_log_std: -0.5        # sigma 0.6: exploration that reaches the pick-up point ...
   min_log_std: -1.0         # ... and never falls under 0.37
