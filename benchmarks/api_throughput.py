@@ -9,9 +9,11 @@ Random actions, the case study's random lifts, one process:
 - Stable-Baselines3 PPO (the ``compare`` extra): env steps per second of ``model.learn`` through
   ``liftpath.env.sb3.LiftpathVecEnv`` beside its figure through ``DummyVecEnv`` copies of the
   Gymnasium environment (``sb3_reference.py``), the same networks and rollout shape.
-The Gymnasium and PettingZoo rows are measured twice: in this process, and in a child process
+The Gymnasium and PettingZoo rows are measured three times: in this process; in a child process
 pinned to one CPU core (where XLA's CPU runtime never wakes a second core to run a step's
-independent kernels side by side).
+independent kernels side by side); and in a child process with JAX's asynchronous dispatch off
+(``JAX_CPU_ENABLE_ASYNC_DISPATCH=false``: each call runs in the calling thread, not handed to
+another).
 Run: python benchmarks/api_throughput.py [--no-record] (also part of env_throughput.py)
 """
 
@@ -140,12 +142,24 @@ def sb3_rates(env_steps: int = 8192, num_envs: int = 8) -> dict | None:
     }
 
 
+def child_rates(prefix: tuple[str, ...] = (), env: dict | None = None) -> dict:
+    """The single-env rates of a child process, started with ``prefix`` and ``env`` added."""
+    command = [*prefix, sys.executable, __file__, "--single-env-json"]
+    out = subprocess.run(
+        command, capture_output=True, text=True, check=True, env=os.environ | (env or {})
+    )
+    return json.loads(out.stdout.splitlines()[-1])
+
+
 def one_core_rates() -> dict:
     """The single-env rates of a child process pinned to one core."""
-    core = str(min(os.sched_getaffinity(0)))
-    command = ["taskset", "-c", core, sys.executable, __file__, "--single-env-json"]
-    out = subprocess.run(command, capture_output=True, text=True, check=True)
-    return json.loads(out.stdout.splitlines()[-1])
+    return child_rates(("taskset", "-c", str(min(os.sched_getaffinity(0)))))
+
+
+def synchronous_rates() -> dict:
+    """The single-env rates of a child process whose JAX runs each call in the calling thread
+    (``jax_cpu_enable_async_dispatch`` off), all cores free."""
+    return child_rates(env={"JAX_CPU_ENABLE_ASYNC_DISPATCH": "false"})
 
 
 def single_env_rates() -> dict:
@@ -155,7 +169,7 @@ def single_env_rates() -> dict:
 def rows() -> tuple[list[str], dict]:
     t0 = time.perf_counter()
     figures = {**single_env_rates(), "vector": vector_env_rate(), "core": core_rate()}
-    one_core = one_core_rates()
+    one_core, synchronous = one_core_rates(), synchronous_rates()
     sb3 = sb3_rates()
     ratio = figures["vector"] / figures["core"]
     ref = sb3["dummy"] if sb3 else None
@@ -171,6 +185,12 @@ def rows() -> tuple[list[str], dict]:
         f"{one_core['gymnasium'] / figures['gymnasium']:.1f}x unpinned |",
         f"| PettingZoo, the process pinned to one core | C3 | {one_core['pettingzoo']:,.0f} | "
         f"{one_core['pettingzoo'] / figures['pettingzoo']:.1f}x unpinned |",
+        f"| Gymnasium, `JAX_CPU_ENABLE_ASYNC_DISPATCH=false` | C1 | "
+        f"{synchronous['gymnasium']:,.0f} | {synchronous['gymnasium'] / figures['gymnasium']:.1f}x "
+        "the default |",
+        f"| PettingZoo, `JAX_CPU_ENABLE_ASYNC_DISPATCH=false` | C3 | "
+        f"{synchronous['pettingzoo']:,.0f} | "
+        f"{synchronous['pettingzoo'] / figures['pettingzoo']:.1f}x the default |",
         f"| `TowerCraneVectorEnv({VECTOR_BATCH})` | C1 | {figures['vector']:,.0f} | "
         f"{ratio:.0%} of the core (target 70 %) |",
         f"| the core: `env.step` vmapped, jitted scan, observations kept ({VECTOR_BATCH} envs) "
@@ -197,7 +217,8 @@ def rows() -> tuple[list[str], dict]:
         "epochs, minibatches of a quarter of the rollout; only `model.learn` timed. "
         f"Measured in {time.perf_counter() - t0:.0f} s.",
     ]
-    return lines, {"figures": figures, "one_core": one_core, "sb3": sb3}
+    figures_out = {"figures": figures, "one_core": one_core, "synchronous": synchronous}
+    return lines, figures_out | {"sb3": sb3}
 
 
 def main() -> None:
