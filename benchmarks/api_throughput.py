@@ -12,8 +12,8 @@ Random actions, the case study's random lifts, one process:
 The Gymnasium and PettingZoo rows are measured three times: in this process; in a child process
 pinned to one CPU core (where XLA's CPU runtime never wakes a second core to run a step's
 independent kernels side by side); and in a child process with JAX's asynchronous dispatch off
-(``JAX_CPU_ENABLE_ASYNC_DISPATCH=false``: each call runs in the calling thread, not handed to
-another).
+(``jax.config.update("jax_cpu_enable_async_dispatch", False)`` before JAX starts: each call
+runs in the calling thread, not handed to another).
 Run: python benchmarks/api_throughput.py [--no-record] (also part of env_throughput.py)
 """
 
@@ -142,12 +142,10 @@ def sb3_rates(env_steps: int = 8192, num_envs: int = 8) -> dict | None:
     }
 
 
-def child_rates(prefix: tuple[str, ...] = (), env: dict | None = None) -> dict:
-    """The single-env rates of a child process, started with ``prefix`` and ``env`` added."""
-    command = [*prefix, sys.executable, __file__, "--single-env-json"]
-    out = subprocess.run(
-        command, capture_output=True, text=True, check=True, env=os.environ | (env or {})
-    )
+def child_rates(prefix: tuple[str, ...] = (), flags: tuple[str, ...] = ()) -> dict:
+    """The single-env rates of a child process, started with ``prefix`` and given ``flags``."""
+    command = [*prefix, sys.executable, __file__, "--single-env-json", *flags]
+    out = subprocess.run(command, capture_output=True, text=True, check=True)
     return json.loads(out.stdout.splitlines()[-1])
 
 
@@ -158,8 +156,8 @@ def one_core_rates() -> dict:
 
 def synchronous_rates() -> dict:
     """The single-env rates of a child process whose JAX runs each call in the calling thread
-    (``jax_cpu_enable_async_dispatch`` off), all cores free."""
-    return child_rates(env={"JAX_CPU_ENABLE_ASYNC_DISPATCH": "false"})
+    (``jax_cpu_enable_async_dispatch`` off before JAX starts), all cores free."""
+    return child_rates(flags=("--synchronous",))
 
 
 def single_env_rates() -> dict:
@@ -185,10 +183,10 @@ def rows() -> tuple[list[str], dict]:
         f"{one_core['gymnasium'] / figures['gymnasium']:.1f}x unpinned |",
         f"| PettingZoo, the process pinned to one core | C3 | {one_core['pettingzoo']:,.0f} | "
         f"{one_core['pettingzoo'] / figures['pettingzoo']:.1f}x unpinned |",
-        f"| Gymnasium, `JAX_CPU_ENABLE_ASYNC_DISPATCH=false` | C1 | "
+        f"| Gymnasium, `jax_cpu_enable_async_dispatch` off | C1 | "
         f"{synchronous['gymnasium']:,.0f} | {synchronous['gymnasium'] / figures['gymnasium']:.1f}x "
         "the default |",
-        f"| PettingZoo, `JAX_CPU_ENABLE_ASYNC_DISPATCH=false` | C3 | "
+        f"| PettingZoo, `jax_cpu_enable_async_dispatch` off | C3 | "
         f"{synchronous['pettingzoo']:,.0f} | "
         f"{synchronous['pettingzoo'] / figures['pettingzoo']:.1f}x the default |",
         f"| `TowerCraneVectorEnv({VECTOR_BATCH})` | C1 | {figures['vector']:,.0f} | "
@@ -225,8 +223,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--no-record", action="store_true", help="do not write BENCHMARKS.md")
     parser.add_argument("--single-env-json", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--synchronous", action="store_true", help=argparse.SUPPRESS)
     a = parser.parse_args()
-    if a.single_env_json:  # the pinned child of one_core_rates
+    if a.synchronous:
+        jax.config.update("jax_cpu_enable_async_dispatch", False)
+    if a.single_env_json:  # the child of one_core_rates and synchronous_rates
         print(json.dumps(single_env_rates()))
         return
     lines, _ = rows()
