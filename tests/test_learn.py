@@ -372,8 +372,8 @@ def test_evaluation_of_the_scripted_operator_matches_a_hand_computation(site):
     assert result["min_internal_clearance_m"] is None  # C1: the other crane is not on site
 
 
-def test_success_by_crane_counts_each_crane_over_its_own_lifts():
-    _, params = lenv.make(stage="c1", n_tasks=8, seed=3)
+def test_success_by_crane_counts_each_crane_over_its_own_lifts(c1):
+    _, params = c1
     active = np.asarray(params.tasks.active)
     first = active[:, 0]
     assert first.any() and (~first).any()
