@@ -18,6 +18,7 @@ from liftpath.errors import LiftpathError
 from liftpath.learn import checkpoint, operator
 from liftpath.learn.config import config_from_dict, load_config
 from liftpath.learn.evaluate import evaluate, scripted_policy, summarise
+from liftpath.learn.plots import learning_curve
 from liftpath.learn.ppo import PPO, PPOConfig
 from liftpath.learn.runner import Curriculum
 from liftpath.learn.tensorboard import SummaryWriter, read_scalars
@@ -551,6 +552,9 @@ def test_a_rehearsing_stage_hands_on_the_policy_that_keeps_the_earlier_stages_to
         assert figures["c1_success"] == earlier[name] / 8
     assert run.best[0] == "B"  # both meet the criterion; A forgot C1
     assert run.best_summary["rehearsed"]["c1"]["success_rate"] == 1.0
+    assert run.evals["c1_success"] == [0.0, 1.0]  # kept for the curve and the checkpoint
+    run.evals["env_steps"] = [0, 1]
+    assert learning_curve(tmp_path / "curve.png", "c3", {}, run.evals).stat().st_size > 0
 
 
 def test_a_rehearsing_stage_checks_the_held_out_lifts_of_the_stages_it_rehearses(tmp_path):

@@ -39,6 +39,9 @@ def learning_curve(path: str | Path, stage: str, history: dict, evals: dict) -> 
         bottom.plot(
             evals["env_steps"], evals["collision"], "s-", ms=3, label="collision (held out)"
         )
+        for key in sorted(k for k in evals if k.endswith("_success") and k != "success"):
+            earlier = key.removesuffix("_success").upper()  # a rehearsed stage's held-out lifts
+            bottom.plot(evals["env_steps"], evals[key], "o--", ms=3, label=f"success on {earlier}")
     bottom.set_ylim(-0.02, 1.02)
     bottom.set_xlabel("environment steps")
     bottom.set_ylabel("rate")

@@ -258,8 +258,9 @@ class Curriculum:
             clock.add(meta["timing"])
             for k in HISTORY_KEYS:
                 run.history[k] = list(resumed["extra"][f"history/{k}"])
-            for k in EVAL_KEYS:
-                run.evals[k] = list(resumed["extra"][f"evals/{k}"])
+            for key, values in resumed["extra"].items():
+                if key.startswith("evals/"):  # EVAL_KEYS, and the rehearsed stages' success
+                    run.evals[key.removeprefix("evals/")] = list(values)
             run.best, run.best_summary = resumed["best"], meta["best_summary"]
             run.best_score = tuple(meta["best_score"])
         per_chunk = cfg.updates_per_chunk * pcfg.batch_size
@@ -351,7 +352,9 @@ class Curriculum:
         }
         for k in EVAL_KEYS:
             run.evals[k].append(figures[k])
-        figures |= {f"{s}_success": e["success_rate"] for s, e in earlier.items()}
+        for s, e in earlier.items():
+            figures[f"{s}_success"] = e["success_rate"]
+            run.evals.setdefault(f"{s}_success", []).append(e["success_rate"])
         meets = (
             summary["success_rate"] >= scfg.success
             and summary["collision_rate"] <= scfg.max_collision
