@@ -373,21 +373,28 @@ def test_evaluation_of_the_scripted_operator_matches_a_hand_computation(site):
     assert result["min_internal_clearance_m"] is None  # C1: the other crane is not on site
 
 
+def canned_episodes(success):
+    """Per-episode figures as ``evaluate.run_episodes`` gives them: episode i on task i, every one
+    100 steps long, with the successes given and no collision."""
+    n = len(success)
+    return {
+        "task": np.arange(n),
+        "success": np.asarray(success),
+        "released_at": np.full((n, 2), 100),
+        "collision": np.zeros(n, bool),
+        **{k: np.ones(n) for k in ("min_external", "min_external_outside")},
+        "min_internal": np.full(n, np.inf),
+        "interventions": np.zeros(n),
+        "length": np.full(n, 100),
+    }
+
+
 def test_success_by_crane_counts_each_crane_over_its_own_lifts(c1):
     _, params = c1
     active = np.asarray(params.tasks.active)
     first = active[:, 0]
     assert first.any() and (~first).any()
-    n = len(first)
-    episodes = {
-        "task": np.arange(n),
-        "success": ~first,  # every lift of TowerCrane2 succeeds, none of TowerCrane1's
-        "released_at": np.full((n, 2), 100),
-        **{k: np.zeros(n) for k in ("collision", "min_external", "min_external_outside")},
-        "min_internal": np.full(n, np.inf),
-        "interventions": np.zeros(n),
-        "length": np.full(n, 100),
-    }
+    episodes = canned_episodes(~first)  # every lift of TowerCrane2 succeeds, none of TowerCrane1's
     assert summarise(params, episodes)["success_by_crane"] == [0.0, 1.0]
     only_first = {k: v[first] for k, v in episodes.items()}
     assert summarise(params, only_first)["success_by_crane"] == [0.0, None]
@@ -514,31 +521,18 @@ def test_the_learning_rate_falls_between_the_env_steps_the_config_names():
     assert PPO(dataclasses.replace(cfg, lr_final=None), env)._learning_rate() == 1e-3
 
 
-def test_a_rehearsing_stage_hands_on_the_policy_that_keeps_the_earlier_stages_too(tmp_path):
+def test_a_rehearsing_stage_hands_on_the_policy_that_keeps_the_earlier_stages_too(c1, tmp_path):
     from types import SimpleNamespace
 
     from liftpath.learn.config import StageConfig
     from liftpath.learn.runner import _Clock, _StageRun
 
-    _, params = lenv.make(stage="c1", n_tasks=8, seed=3)
+    _, params = c1
     own = {"A": 8, "B": 7}  # successes in 8 held-out lifts of the stage itself ...
     earlier = {"A": 0, "B": 8}  # ... and of the stage it rehearses
 
     def canned(successes):
-        def run(theta, _params):
-            n = 8
-            return {
-                "task": np.arange(n),
-                "success": np.arange(n) < successes[theta[0]],
-                "released_at": np.full((n, 2), 100),
-                "collision": np.zeros(n, bool),
-                **{k: np.ones(n) for k in ("min_external", "min_external_outside")},
-                "min_internal": np.full(n, np.inf),
-                "interventions": np.zeros(n),
-                "length": np.full(n, 100),
-            }
-
-        return run
+        return lambda theta, _params: canned_episodes(np.arange(8) < successes[theta[0]])
 
     curriculum = Curriculum(config_from_dict(TINY_RUN), tmp_path, ["c3"])
     run = _StageRun(stage="c3", results={})
