@@ -6,7 +6,7 @@ import numpy as np
 
 from liftpath.env.core import _initial_state, _task_fields, make
 from liftpath.env.scripted import scripted_action
-from liftpath.learn.starts import along_the_way
+from liftpath.learn.starts import CLOSE_EXTERNAL_M, CLOSE_INTERNAL_M, along_the_way
 
 
 def _starts(env, params):
@@ -36,6 +36,28 @@ def test_no_moved_starts_leaves_the_pool_as_it_was():
     half = along_the_way(env, params, 0.5, jax.random.PRNGKey(0))
     same = np.all(np.asarray(half.tasks.start_q) == np.asarray(params.tasks.start_q), (1, 2))
     assert 0 < same.sum() < 8
+
+
+def test_close_starts_keep_the_rules_with_little_to_spare():
+    env, params = make(stage="c2", n_tasks=48, seed=5)
+    close = along_the_way(env, params, 0.0, jax.random.PRNGKey(0), close=1.0)
+    states, active = _starts(env, close)
+    clr = jax.vmap(lambda s: env.clearance(close, s))(states)
+    moved = np.any(np.asarray(close.tasks.start_q) != np.asarray(params.tasks.start_q), (1, 2))
+    assert moved.mean() > 0.5  # most tasks find a close start in CLOSE_TRIES
+    rules = np.asarray(close.rules)
+    external = np.where(active, np.asarray(clr.external), np.inf).min(1)
+    internal = np.asarray(clr.internal).min(1)
+    near = (external < rules[0] + CLOSE_EXTERNAL_M) | (internal < rules[1] + CLOSE_INTERNAL_M)
+    assert near[moved].all()
+    assert np.asarray(clr.external_ok)[active].all() and np.asarray(clr.internal_ok).all()
+    assert not np.asarray(states.loaded).any()
+    parked = ~active & np.asarray(params.tasks.present)
+    np.testing.assert_array_equal(  # only the lifting crane moves
+        np.asarray(close.tasks.start_q)[parked], np.asarray(params.tasks.start_q)[parked]
+    )
+    first = jax.vmap(lambda s: env.observe(close, s, env.clearance(close, s))[0])(states)
+    np.testing.assert_allclose(close.tasks.start_obs, first, atol=1e-4)
 
 
 def test_the_scripted_operator_finishes_lifts_from_moved_starts():

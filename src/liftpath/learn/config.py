@@ -108,6 +108,9 @@ class CurriculumConfig:
     """fraction of the training lifts that start part-way along their way, carrying the module
     from the pick-up on (``liftpath.learn.starts``), drawn afresh for every chunk; held-out lifts
     always start at the start"""
+    close_starts: float = 0.0
+    """fraction of the training lifts that start close to an obstacle or the other crane, empty
+    (``liftpath.learn.starts``), drawn afresh for every chunk"""
     corridor_radius_from_m: float = 0.0
     """[m] the training lifts' approach-corridor radius at a stage's start, narrowing linearly to
     the site's by ``corridor_narrowed_by`` of the stage's budget (0: the site's throughout);
@@ -253,8 +256,9 @@ def _validate(c: CurriculumConfig, where: str) -> None:
         raise LiftpathError(f"{where}: reward_changes: {bad[0]} must be a number")
     if not isinstance(c.shield, bool):
         raise LiftpathError(f"{where}: shield must be true or false, not {c.shield!r}")
-    if not 0 <= c.mid_lift_starts <= 1:
-        raise LiftpathError(f"{where}: mid_lift_starts must be in [0, 1], not {c.mid_lift_starts}")
+    for name in ("mid_lift_starts", "close_starts"):
+        if not 0 <= getattr(c, name) <= 1:
+            raise LiftpathError(f"{where}: {name} must be in [0, 1], not {getattr(c, name)}")
     if not 0 <= c.corridor_narrowed_by <= 1:
         raise LiftpathError(f"{where}: corridor_narrowed_by must be in [0, 1]")
     tolerances = ("corridor_radius_from_m", "release_distance_from_m")

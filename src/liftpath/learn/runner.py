@@ -126,18 +126,18 @@ class Curriculum:
         chunk: int,
         progress: float = 0.0,
     ) -> LaneParams:
-        """The training lanes of one chunk: ``mid_lift_starts`` of their lifts start part-way
-        (``liftpath.learn.starts``), drawn afresh for every chunk, in corridors that narrow as
-        the stage's budget is spent (``progress`` in [0, 1])."""
+        """The training lanes of one chunk: ``mid_lift_starts`` of their lifts start part-way and
+        ``close_starts`` close to trouble (``liftpath.learn.starts``), drawn afresh for every
+        chunk, in corridors that narrow as the stage's budget is spent (``progress`` in [0, 1])."""
         params = self._corridors(params, stage, progress)
-        fraction = self.config.mid_lift_starts
-        if fraction <= 0:
+        fraction, close = self.config.mid_lift_starts, self.config.close_starts
+        if fraction <= 0 and close <= 0:
             return params
         keys = jax.random.split(
             jax.random.fold_in(jax.random.PRNGKey(seed), chunk), len(lanes.lanes)
         )
         moved = tuple(
-            along_the_way(lane.env, p, fraction, k)
+            along_the_way(lane.env, p, fraction, k, close)
             for lane, p, k in zip(lanes.lanes, params.lanes, keys, strict=True)
         )
         return params.replace(lanes=moved)
