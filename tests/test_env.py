@@ -19,9 +19,10 @@ from liftpath.env.core import (
     sector_on_short_way,
     slew_is_free,
 )
-from liftpath.env.observe import OTHER_FROM, OTHER_TO
+from liftpath.env.observe import OBS_ENTRIES, OTHER_FROM, OTHER_TO
 from liftpath.env.reward import PRESETS, TERMS, RewardConfig, max_step_penalty, reward_terms
 from liftpath.env.scripted import scripted_action
+from liftpath.sweep import INTERNAL_CAP
 
 
 @pytest.fixture(scope="module")
@@ -265,6 +266,20 @@ def test_c1_has_one_crane_on_site_and_c2_parks_the_other():
     assert np.all(np.asarray(p2.tasks.present).all(-1))
     assert np.all(np.asarray(p2.tasks.active).sum(-1) == 1)
     assert np.all(np.asarray(p1.tasks.start_obs)[..., OTHER_FROM:OTHER_TO] == 0)
+
+
+def test_the_internal_clearance_is_observed_up_to_its_own_cap(c3):
+    env, params = c3
+    states = jax.vmap(lambda i: _initial_state(params, i))(jnp.arange(32))
+    key = jax.random.PRNGKey(3)
+    lo, hi = params.cranes.q_min.at[:, 0].set(-np.pi), params.cranes.q_max.at[:, 0].set(np.pi)
+    states = states.replace(q=jax.random.uniform(key, states.q.shape, minval=lo, maxval=hi))
+    clr = jax.vmap(lambda s: env.clearance(params, s))(states)
+    obs = jax.vmap(lambda s, c: env.observe(params, s, c)[0])(states, clr)
+    seen = np.asarray(obs)[..., OBS_ENTRIES.index("internal_clearance")] * INTERNAL_CAP
+    internal = np.minimum(np.asarray(clr.internal), INTERNAL_CAP)  # (32, 1): one pair
+    np.testing.assert_allclose(seen, np.repeat(internal, 2, -1), atol=1e-4)
+    assert np.any((internal > env.plan.cap) & (internal < INTERNAL_CAP))  # beyond the 5 m cap
 
 
 def test_gymnasium_check_env_passes_with_warnings_as_errors():

@@ -9,7 +9,7 @@ import pytest
 
 from liftpath.scene import Scene, clearance
 from liftpath.site.model import Obstacle
-from liftpath.sweep import capped_clearance, sweep_plan, sweep_tables
+from liftpath.sweep import INTERNAL_CAP, capped_clearance, sweep_plan, sweep_tables
 
 CAP = 5.0
 
@@ -54,9 +54,9 @@ def test_capped_clearances_equal_the_full_query_below_the_cap(site):
     external = np.minimum(np.asarray(want.external), CAP)
     assert 0.2 < np.mean(external < CAP) < 0.9  # both sides of the cap are exercised
     np.testing.assert_allclose(np.asarray(got.external), external, atol=2e-5)
-    np.testing.assert_allclose(
-        np.asarray(got.internal), np.minimum(np.asarray(want.internal), CAP), atol=2e-5
-    )
+    internal = np.minimum(np.asarray(want.internal), INTERNAL_CAP)
+    assert np.any((internal > CAP) & (internal < INTERNAL_CAP))  # exact beyond the external cap
+    np.testing.assert_allclose(np.asarray(got.internal), internal, atol=2e-5)
     np.testing.assert_array_equal(np.asarray(got.external_ok), np.asarray(want.external_ok))
     np.testing.assert_array_equal(np.asarray(got.internal_ok), np.asarray(want.internal_ok))
 
@@ -94,12 +94,14 @@ def test_upper_parts_too_high_for_anything_get_an_empty_list(site):
 
 
 def test_the_plan_skips_crane_pairs_that_can_never_meet(site):
-    plan = sweep_plan(site.cranes, (8.0, 3.6, 3.0), np.zeros((1, 7)), cap=CAP)
+    plan = sweep_plan(site.cranes, (8.0, 3.6, 3.0), np.zeros((1, 7)), cap=CAP, internal_cap=CAP)
     pairs = {(a, b) for _, _, a, b in plan.internal_pairs}
     assert (0, 0) not in pairs  # the masts stand 48 m apart
     assert (6, 1) not in pairs  # TC1's load hangs below TC2's jib by more than the cap
     assert (1, 6) in pairs  # TC2's load can pass under TC1's jib
     assert not plan.upper_meets_modules
+    wider = sweep_plan(site.cranes, (8.0, 3.6, 3.0), np.zeros((1, 7)), cap=CAP)
+    assert set(plan.internal_pairs) < set(wider.internal_pairs)  # the internal cap is its own
 
 
 @pytest.mark.parametrize("cap", [2.0, 5.0])

@@ -5,7 +5,10 @@ against every obstacle. When a scene is compiled, each crane's slew circle is cu
 and its trolley range into ``bands``; for each cell, an obstacle is kept on a part's list only if
 its exact distance to a box holding everything that part can sweep there is below ``cap``. At run
 time a part is measured against its cell's list only, so every clearance is exact wherever it is
-below ``cap`` and reported as ``cap`` otherwise; the rules (0.6 m, 2 m) lie far below it.
+below ``cap`` and reported as ``cap`` otherwise; the rules (0.6 m, 2 m) lie far below it. The
+cranes' clearance to each other has a cap of its own, ``internal_cap`` (15 m): a jib slewing at
+full speed needs about 9 m of arc to stop, so a policy must see the other crane coming from
+farther than the 5 m that suffices for standing obstacles.
 
 Three lists per cell: the load (as large as the biggest module carried), the hook block and rope
 (small), and the upper parts (jib, counter-jib, trolley: their height never changes, so most
@@ -43,6 +46,8 @@ from liftpath.geometry.kernels import ROUNDING, distance_components
 from liftpath.site.model import Crane, Obstacle
 
 FAR = 1.0e6
+INTERNAL_CAP = 15.0
+"""[m] the cap of the clearances between the cranes (``SweepPlan.internal_cap``)"""
 UPPER_PARTS = (1, 2, 3)
 """jib, counter-jib and trolley: the parts whose height never changes"""
 NOTHING_NEAR = -1000
@@ -69,10 +74,13 @@ class SweepPlan:
     """The static part of a compiled scene: which checks can be skipped, proven at compile time."""
 
     internal_pairs: tuple[tuple[int, int, int, int], ...]
-    """(crane i, crane j, part of i, part of j) pairs that can come within the cap"""
+    """(crane i, crane j, part of i, part of j) pairs that can come within ``internal_cap``"""
     upper_meets_modules: bool
     """whether an upper part can come within the cap of a module on its truck or set down"""
     cap: float = 5.0
+    """[m] the external clearances are exact below it"""
+    internal_cap: float = INTERNAL_CAP
+    """[m] the clearances between the cranes are exact below it"""
 
 
 def obstacle_components(obstacles: Sequence[Obstacle]) -> np.ndarray:
@@ -244,6 +252,7 @@ def sweep_plan(
     max_load_size: tuple[float, float, float],
     module_boxes: np.ndarray,
     cap: float = 5.0,
+    internal_cap: float = INTERNAL_CAP,
 ) -> SweepPlan:
     """Prove, once, which checks can never matter. ``module_boxes`` (k, 7): every resting pose."""
     reach = [_part_reach(c, max_load_size) for c in cranes]
@@ -251,7 +260,7 @@ def sweep_plan(
     for i, j in itertools.combinations(range(len(cranes)), 2):
         d = math.dist(cranes[i].base, cranes[j].base)
         for pi, pj in itertools.product(range(len(PART_NAMES)), repeat=2):
-            if _gap(reach[i][pi], reach[j][pj], d) < cap:
+            if _gap(reach[i][pi], reach[j][pj], d) < internal_cap:
                 pairs.append((i, j, pi, pj))
     z0 = module_boxes[:, 2] - module_boxes[:, 5]
     z1 = module_boxes[:, 2] + module_boxes[:, 5]
@@ -260,7 +269,7 @@ def sweep_plan(
         for parts in reach
         for k in UPPER_PARTS
     )
-    return SweepPlan(internal_pairs=tuple(pairs), upper_meets_modules=meets, cap=cap)
+    return SweepPlan(tuple(pairs), meets, cap=cap, internal_cap=internal_cap)
 
 
 def cell(tables: SweepTables, q: chex.Array) -> tuple[chex.Array, chex.Array]:
@@ -280,7 +289,8 @@ class CappedClearance:
     exempt: chex.Array  # (n,) bool: the load is inside an approach corridor (its own rule)
     nearest_part: chex.Array  # (n, 8) components of the closest part
     nearest_obstacle: chex.Array  # (n, 8) components of the nearest obstacle
-    internal: chex.Array  # (n_pairs,) least distance between the cranes of each pair, capped [m]
+    internal: chex.Array  # (n_pairs,) least distance between the cranes of each pair [m], at most
+    # plan.internal_cap
     internal_ok: chex.Array  # (n_pairs,) bool
 
 
@@ -416,14 +426,14 @@ def capped_clearance(
         exempt=exempt,
         nearest_part=_take(parts, part),
         nearest_obstacle=box,
-        internal=jnp.minimum(internal, plan.cap),
+        internal=jnp.minimum(internal, plan.internal_cap),
         internal_ok=internal >= rules[1] - ROUNDING,
     )
 
 
 def _internal(parts: chex.Array, exists: chex.Array, plan: SweepPlan, n: int) -> chex.Array:
     """(n_pairs,) least distance between every pair of cranes, over the pairs of parts that can
-    come within the cap (proven at compile time; FAR where none can)."""
+    come within the internal cap (proven at compile time; FAR where none can)."""
     out = []
     for i, j in itertools.combinations(range(n), 2):
         pairs = [(a, b) for ci, cj, a, b in plan.internal_pairs if (ci, cj) == (i, j)]

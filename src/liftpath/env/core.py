@@ -118,6 +118,7 @@ class DualCraneEnv:
             direction,
             internal,
             self.plan.cap,
+            self.plan.internal_cap,
             goal,
             time_left,
         )

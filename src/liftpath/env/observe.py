@@ -22,7 +22,7 @@ in C1 takes C2 and C3 observations unchanged. Every entry is scaled as below and
 | 20 | its hook depth | m | / its h_max |
 | 21, 22, 23 | its slew, trolley, hook errors to its own target | rad, m, m | / π, r_max, h_max |
 | 24 | it carries its module | 0/1 | 1 |
-| 25 | internal clearance to it, exact up to the cap | m | / cap |
+| 25 | internal clearance to it, exact up to its cap (15 m) | m | / internal cap |
 | 26, 27 | its mast from this mast, in this crane's jib frame | m | / 100 m |
 | 28, 29, 30 | hook to target point (along jib, across, up), coarse | m | tanh(x / 10 m) |
 | 31, 32, 33 | the same, fine | m | tanh(x / 1 m) |
@@ -54,7 +54,7 @@ from liftpath.geometry.kernels import distance_components
 
 OBS_SIZE = 42
 SITE_SCALE = 100.0
-OBS_LAYOUT = "liftpath-obs/3"
+OBS_LAYOUT = "liftpath-obs/4"
 """the name of the layout above, written into exported policies; a change of layout renames it"""
 OBS_ENTRIES = (
     *("sin_slew", "cos_slew", "trolley", "hook_depth"),
@@ -115,12 +115,14 @@ def observe(
     direction: chex.Array,
     internal: chex.Array,
     cap: float,
+    internal_cap: float,
     goal: chex.Array,
     time_left: chex.Array,
 ) -> chex.Array:
     """Observations (n, OBS_SIZE) for two cranes (or one: then the other block is zero).
 
-    error (n, 3) target minus configuration; external (n,) and internal (n,) capped clearances;
+    error (n, 3) target minus configuration; external (n,) and internal (n,) clearances, capped
+    at ``cap`` and ``internal_cap``;
     direction (n, 3) world-frame unit vectors to the nearest obstacle; goal (n, 3) world vectors
     from the hook to its target point [m]; time_left () the fraction of the time limit left.
     """
@@ -179,7 +181,7 @@ def observe(
             q[other, 2] / h_max[other],
             *(error[other] / scale_err[other]).T,
             f[0][other],
-            jnp.clip(internal / cap, -1.0, 1.0),
+            jnp.clip(internal / internal_cap, -1.0, 1.0),
             (offset[:, 0] * c + offset[:, 1] * s) / SITE_SCALE,
             (offset[:, 1] * c - offset[:, 0] * s) / SITE_SCALE,
         ],
