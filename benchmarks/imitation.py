@@ -1,7 +1,7 @@
 """Knowledge transfer measured: C2 and C3 trained with and without BC + GAIL, over several seeds.
 
-For each network (``residual``: the default, a residual on the scripted operator;
-``plain``: ``residual: false``) the benchmark
+For each network (``residual``: a residual on the scripted operator, ``configs/residual.yaml``;
+``plain``: ``residual: false``, the default's network) the benchmark
 
 1. trains C1 once (seed 0) with that network's transfer config (``configs/imitation.yaml``,
    ``configs/imitation-plain.yaml``; the plain network's C1 starts from scripted demonstrations)

@@ -2,7 +2,7 @@
 
     python benchmarks/planners.py [--lifts 8] [--seed 0] [--budget 5]
 
-The ``rl`` row is the bundled policy (the residual network around the scripted operator).
+The ``rl`` row is the bundled policy (the plain network PPO learned, docs/training.md).
 """
 
 from __future__ import annotations
@@ -61,9 +61,8 @@ def main() -> None:
             "Planning time excludes the one-off JIT compilation (the clearance queries; the rl "
             "row's rollout, which runs in one jitted loop) and includes the smoothing and "
             "time-optimal parameterisation of every classical plan (`plan/smooth.py`). The rl "
-            "row is the bundled policy: the residual network whose scripted operator does the "
-            "lifting (2,286 ONNX nodes each); PPO has not yet learned a plain policy that "
-            "replaces it (docs/training.md). Lift time runs from the crane's start to the "
+            "row is the bundled policy: the plain network PPO learned from scratch (25 ONNX nodes "
+            "a crane; docs/training.md). Lift time runs from the crane's start to the "
             "release; the lower bound is `lower_bound_time` (each axis at its limits, no "
             "obstacles, no corridors); the best known time is the least any method of this run "
             "found for the same lift; ratios are per crane, and a crane that waits for the other "

@@ -1,15 +1,16 @@
 """PPO training throughput: liftpath's jitted PPO (C1 and C3) beside Stable-Baselines3's.
 
-liftpath: the command a user runs, ``liftpath train --stage S --max-env-steps N`` with the
-default config and the plain network (``residual: false``), from scratch, each run in a process
-of its own. Its ``summary.json`` gives env steps per second inside the update calls
-(``train_s``) and end to end (``wall_s``: task pools, compilation, held-out checks, checkpoints
-and plots included). C1 runs twice with one compilation-cache folder, empty at first (a first
-run, then one that finds its compiled programs on disk); C3, and both stages on one device
-(``JAX_NUM_CPU_DEVICES=1``: no data parallelism, XLA splitting each kernel over the cores), run
-without the cache. Stable-Baselines3: its PPO (PyTorch, CPU) on liftpath's Gymnasium environment
-``liftpath/TowerCrane-v0`` in C1 (``sb3_reference.py``), with the same network sizes, rollout
-length and epochs, for a fixed number of env steps; only ``model.learn`` is timed.
+liftpath: the command a user runs, ``liftpath train --stage S --max-env-steps N``, with the plain
+network from scratch and PPO's throughput settings (``THROUGHPUT``: the batch and minibatches of
+``configs/residual.yaml``; the default curriculum takes 8x the gradient steps per sample for
+learning's sake), each run in a process of its own. Its ``summary.json`` gives env steps per second
+inside the update calls (``train_s``) and end to end (``wall_s``: task pools, compilation, held-out
+checks, checkpoints and plots included). C1 runs twice with one compilation-cache folder, empty at
+first (a first run, then one that finds its compiled programs on disk); C3, and both stages on one
+device (``JAX_NUM_CPU_DEVICES=1``: no data parallelism, XLA splitting each kernel over the cores),
+run without the cache. Stable-Baselines3: its PPO (PyTorch, CPU) on liftpath's Gymnasium environment
+``liftpath/TowerCrane-v0`` in C1 (``sb3_reference.py``), with the same network sizes, rollout length
+and epochs, for a fixed number of env steps; only ``model.learn`` is timed.
 
 Needs the ``compare`` extra for the Stable-Baselines3 row:
     pip install -c constraints.txt -e '.[compare]'
@@ -29,7 +30,9 @@ from pathlib import Path
 from liftpath.learn.config import config_from_dict
 from record import record
 
-PLAIN = config_from_dict({"ppo": {"residual": False}})
+THROUGHPUT = {"ppo": {"num_envs": 4096, "num_steps": 16, "update_epochs": 2, "num_minibatches": 4}}
+"""the plain network with PPO's throughput settings: 65,536 steps an update, 8 gradient steps"""
+PLAIN = config_from_dict(THROUGHPUT)
 RUNS = (  # (row name, stage, environment, cache)
     ("C1, first run", "c1", {}, "cache"),
     ("C1, cached", "c1", {}, "cache"),
@@ -44,8 +47,8 @@ def cli_runs(env_steps: int) -> dict[str, dict]:
     in its own process: each run's ``summary.json``."""
     out = {}
     with tempfile.TemporaryDirectory() as folder:
-        config = Path(folder) / "plain.yaml"
-        config.write_text("ppo: {residual: false}\n")
+        config = Path(folder) / "throughput.json"
+        config.write_text(json.dumps(THROUGHPUT))
         for i, (name, stage, env, cache) in enumerate(RUNS):
             cached = str(Path(folder) / "cache") if cache == "cache" else "off"
             run = Path(folder) / f"run{i}"
@@ -101,8 +104,9 @@ def table(rows: dict, sb3: dict | None, ppo: object) -> list[str]:
         f"Both learners: actor and critic tanh MLPs {list(ppo.hidden)}, {ppo.num_steps} steps "
         f"per environment per rollout, {ppo.update_epochs} epochs. liftpath: "
         f"{ppo.num_envs:,} environments, {ppo.num_minibatches} minibatches, the default "
-        "curriculum's stage with the plain network from scratch (`liftpath train --stage S "
-        "--max-env-steps N` with `ppo: {residual: false}`), each run a process of its own: C1 "
+        "curriculum's stage (the plain network from scratch) with these throughput settings "
+        "(`liftpath train --stage S --max-env-steps N`; the default curriculum takes 4 epochs "
+        "of 16 minibatches of 2,048 x 32 steps), each run a process of its own: C1 "
         "twice with one compilation-cache folder, empty at first, the other rows without the "
         "cache; devices: how many the environments were split over (one a core, or "
         "`JAX_NUM_CPU_DEVICES=1`); update calls = env steps / `train_s`, end to end = env "

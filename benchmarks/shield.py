@@ -65,7 +65,7 @@ def main() -> None:
     nets, stats, _ = load_policy("bundled")
     for shield, e in ((False, env), (True, shielded(env, site))):
         m = episodes(e, params, network_policy, (nets, stats), n_policy)
-        lines.append(row("bundled (residual on the scripted operator)", shield, m))
+        lines.append(row("bundled (the plain network PPO learned)", shield, m))
         print(lines[-1], flush=True)
     env, params = lenv.make(site=site, stage="c3", n_tasks=256, seed=0)
     plain = steps_per_second(env, params, 4096, 1)

@@ -10,7 +10,21 @@ max_steps: 500
 updates_per_chunk: 10
 demo_episodes: 512    # about 160,000 rows: the clone needs many states to generalise
 demo_noise: 0.3
+reward: paper         # the settings of configs/residual.yaml, where these were measured
+mid_lift_starts: 0.0
+close_starts: 0.0
+corridor_radius_from_m: 0.0
+release_distance_from_m: 0.0
+corridor_narrowed_by: 0.5
 ppo:
+  num_envs: 4096
+  num_steps: 16
+  update_epochs: 2
+  num_minibatches: 4
+  init_log_std: -1.6
+  min_log_std: -5.0
+  normalize_reward: true
+  share_params: false
   residual: false
   hidden: [64, 64]
   normalize_obs: false  # the observations are already scaled to [-1, 1]; running statistics

@@ -87,9 +87,12 @@ def jax_actions(policy_folder, observations):
 
 
 def test_the_random_observations_reach_the_detour_and_the_gate(observations):
-    nets, _, _ = load_policy("bundled")
+    """The exported residual policies' operator sees its whole range: the long way round and the
+    gate fading out over the target."""
+    _, params = lenv.make(stage="c3", tasks="casestudy")
+    constants = operator.prior_constants(params.cranes)
     for k in range(2):
-        prior = {key: v[k] for key, v in nets["prior"].items()}
+        prior = {key: v[k] for key, v in constants.items()}
         obs = observations[:N, k]
         slew = np.asarray(jax.jit(operator.detour)(prior, obs))
         detoured = np.abs(slew - obs[:, 7] * np.pi) > 1.0

@@ -130,6 +130,19 @@ def test_recorded_actions_replay_to_the_recorded_observations(case_study_c1):
             np.testing.assert_allclose(obs[i + 1], np.asarray(out[k]), atol=1e-5)
 
 
+def test_a_policy_that_never_succeeds_records_an_empty_valid_dataset(tmp_path, case_study_c1):
+    env, params = case_study_c1
+    params = params.replace(max_steps=8)  # too short to finish any lift
+
+    def still(theta, obs, state):
+        return jnp.zeros((*obs.shape[:-1], 3))
+
+    meta = {"site": "casestudy", "stage": "c1", "source": "policy"}
+    demos = rollout_demos(env, params, still, None, 2, meta)
+    assert demos.meta["success_rate"] == 0.0 and demos.obs.shape == (0, OBS_SIZE)
+    assert len(load_demos(save_demos(tmp_path / "empty.npz", demos)).obs) == 0
+
+
 def test_behavioural_cloning_of_the_scripted_operator_does_the_c1_lift(
     case_study_c1, scripted_demos
 ):
@@ -314,6 +327,7 @@ TRANSFER_RUN = {
     "checkpoint_every": 1,
     "demo_episodes": 4,
     "ppo": {
+        "residual": True,  # the operator inside: a C1 policy that succeeds in 128 steps
         "num_envs": 8,
         "num_steps": 8,
         "num_minibatches": 2,

@@ -24,7 +24,18 @@ from liftpath.learn.runner import Curriculum
 from liftpath.learn.tensorboard import SummaryWriter, read_scalars
 from liftpath.plan.timing import axis_time, lower_bound_time
 
-TINY = PPOConfig(num_envs=16, num_steps=16, num_minibatches=2, update_epochs=1, hidden=(16, 16))
+TINY = PPOConfig(
+    num_envs=16,
+    num_steps=16,
+    num_minibatches=2,
+    update_epochs=1,
+    hidden=(16, 16),
+    residual=True,  # the residual baseline's settings, which these tests were sized for
+    share_params=False,
+    normalize_reward=True,
+    init_log_std=-1.6,
+    min_log_std=-5.0,
+)
 TINY_RUN = {
     "n_tasks": 8,
     "eval_episodes": 8,
@@ -341,6 +352,20 @@ def test_the_bundled_configs_load():
         load_config(path)
 
 
+def test_the_default_config_file_is_the_default_and_trains_the_plain_network():
+    from pathlib import Path
+
+    configs = Path(__file__).parent.parent / "configs"
+    default = load_config(None)
+    assert load_config(configs / "default.yaml") == default
+    assert (default.reward, default.ppo.residual, default.ppo.share_params) == (
+        "shaped",
+        False,
+        True,
+    )
+    assert load_config(configs / "residual.yaml").ppo.residual
+
+
 def test_evaluation_of_the_scripted_operator_matches_a_hand_computation(site):
     env, params = lenv.make(stage="c1", tasks="casestudy")
     result = evaluate(env, params, scripted_policy, params, 2)
@@ -467,7 +492,9 @@ def test_training_corridors_narrow_to_the_sites_as_the_budget_is_spent(tmp_path)
 
 
 def test_the_training_release_tolerance_narrows_to_the_cranes_own(tmp_path):
-    config = config_from_dict({"release_distance_from_m": 1.1, "corridor_narrowed_by": 0.5})
+    config = config_from_dict(
+        {"release_distance_from_m": 1.1, "corridor_radius_from_m": 0, "corridor_narrowed_by": 0.5}
+    )
     curriculum = Curriculum(config, tmp_path, ["c1"])
     _, pools = curriculum._lanes("c1", 0, 8)
     own = float(pools.lanes[0].cranes.release_distance[0])
@@ -487,7 +514,10 @@ def test_a_stage_may_keep_the_sites_tolerances_while_another_widens_them(tmp_pat
         {
             "corridor_radius_from_m": 2.0,
             "release_distance_from_m": 1.0,
-            "stages": {"c2": {"corridor_radius_from_m": 0, "release_distance_from_m": 0}},
+            "stages": {
+                "c2": {"corridor_radius_from_m": 0, "release_distance_from_m": 0},
+                "c3": {},  # the common tolerances (the default c3 keeps the site's)
+            },
         }
     )
     assert config.stage_widening("c1") == (2.0, 1.0)

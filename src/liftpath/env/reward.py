@@ -38,7 +38,7 @@ Two presets (``PRESETS``; ``reward:`` in a training config):
 
 - ``paper``: the paper's Tables 1 and 2 (the defaults above; CR_p, CR_f and CR_h off). Its terms are
   quadratic in joint-space errors, so within a metre of a target they pay under 1e-3 a step.
-- ``shaped`` (the plain network's, ``configs/plain.yaml``): the metric approach terms CR_p,
+- ``shaped`` (the default curriculum's, ``configs/default.yaml``): the metric approach terms CR_p,
   CR_f and CR_h, a pick worth 5 and a set-down 10 (25-50x the most a step can earn), a constant 10
   for any collision, a cost of 0.01 a step while the lift is under way, and a small internal
   clearance term. It has no external one (CR_c): the set-down point lies within centimetres of

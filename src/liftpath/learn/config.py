@@ -61,21 +61,31 @@ class StageConfig:
 
 DEFAULT_STAGES = {
     "c1": StageConfig(
-        success=0.99, max_collision=0.0, min_env_steps=300_000, max_env_steps=2_000_000
+        success=0.99, max_collision=0.0, min_env_steps=300_000, max_env_steps=30_000_000
     ),
+    # C2 and C3 start from a network that already sets down within the site's tolerances, and
+    # charge action means beyond the drives' range, so that PPO can learn the way round the
+    # parked crane (docs/training.md)
     "c2": StageConfig(
         success=0.98,
         max_collision=0.02,
-        min_env_steps=1_000_000,
-        max_env_steps=4_000_000,
-        ppo={"lr": 5e-5},
+        min_env_steps=300_000,
+        max_env_steps=30_000_000,
+        ppo={"bound_coef": 0.05},
+        corridor_radius_from_m=0.0,
+        release_distance_from_m=0.0,
     ),
+    # C3 rehearses C1 and C2 so that one network keeps every stage, and trains long enough for
+    # the rehearsal to win C1 back
     "c3": StageConfig(
         success=0.95,
         max_collision=0.05,
-        min_env_steps=500_000,
-        max_env_steps=3_000_000,
-        ppo={"lr": 5e-5},
+        min_env_steps=15_000_000,
+        max_env_steps=30_000_000,
+        ppo={"bound_coef": 0.05},
+        corridor_radius_from_m=0.0,
+        release_distance_from_m=0.0,
+        rehearse=0.4,
     ),
 }
 """the issue's targets: C1 99 % without collisions, C2 98 %, C3 95 %"""
@@ -93,32 +103,32 @@ class CurriculumConfig:
     """random training lifts per stage"""
     task_seed: int = 0
     """seed of the training lifts"""
-    eval_episodes: int = 256
+    eval_episodes: int = 512
     """held-out episodes of each success check"""
     eval_seed: int = 1_000_003
     """seed of the held-out lifts (different from task_seed: lifts never trained on)"""
     max_steps: int = 500
     """environment time limit [control steps of 0.5 s]"""
-    reward: str = "paper"
+    reward: str = "shaped"
     """the training reward: ``paper`` or ``shaped`` (``liftpath.env.reward.PRESETS``)"""
     reward_changes: dict = field(default_factory=dict)
     """coefficients of that reward to change, by name (``RewardConfig``'s fields), for example
     ``{c_time: 0.03}``"""
-    mid_lift_starts: float = 0.0
+    mid_lift_starts: float = 0.5
     """fraction of the training lifts that start part-way along their way, carrying the module
     from the pick-up on (``liftpath.learn.starts``), drawn afresh for every chunk; held-out lifts
     always start at the start"""
-    close_starts: float = 0.0
+    close_starts: float = 0.25
     """fraction of the training lifts that start close to an obstacle or the other crane, empty
     (``liftpath.learn.starts``), drawn afresh for every chunk"""
-    corridor_radius_from_m: float = 0.0
+    corridor_radius_from_m: float = 2.5
     """[m] the training lifts' approach-corridor radius at a stage's start, narrowing linearly to
     the site's by ``corridor_narrowed_by`` of the stage's budget (0: the site's throughout);
     held-out lifts always use the site's"""
-    release_distance_from_m: float = 0.0
+    release_distance_from_m: float = 1.0
     """[m] the training lifts' release tolerance (d_off) at a stage's start, narrowing with the
     corridors to the cranes' own (0: theirs throughout); held-out lifts always use theirs"""
-    corridor_narrowed_by: float = 0.5
+    corridor_narrowed_by: float = 0.6
     """fraction of a stage's step budget after which the training corridor and release
     tolerance are the site's"""
     shield: bool = False

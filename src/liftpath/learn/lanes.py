@@ -17,8 +17,8 @@ Every lane runs ``num_envs / n_lanes`` environments, so an update always takes
 **Rehearsal** (``rehearse``): a share of a stage's training lifts are the earlier stages' (C2: C1
 lifts, the other crane off site; C3: C1 and C2 lifts, one crane parked or absent), in the same
 lanes, so that the network keeps what it learned there. A network trained through C3 alone lifts
-only beside a moving crane: seed 1's C3 policy of ``configs/plain.yaml`` does 92 % of C3 lifts
-but 19 % of C1's and 24 % of C2's.
+only beside a moving crane: seed 1's C3 policy of the plain network's design
+(``configs/default.yaml``) did 92 % of C3 lifts but 19 % of C1's and 24 % of C2's.
 """
 
 from __future__ import annotations

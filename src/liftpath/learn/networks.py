@@ -10,15 +10,15 @@ Parameters are ``{"actor": [(w, b), ...], "critic": [(w, b), ...], "log_std": (3
 axis of size ``n_nets`` on every leaf: 2 for independent cranes (TowerCrane1, TowerCrane2), 1 when
 the cranes share parameters.
 
-**Residual on the scripted operator** (``prior``, the default in the curriculum): the mean is
-the action of the scripted three-phase operator (``liftpath.env.scripted``, plus its rules for
-the other crane: ``detour``, ``travel_depth``, ``clearing_radius``) computed from the observation
-alone and the crane's limits, which the parameters carry under ``"prior"`` (one row per crane,
-never trained), plus the actor's
-output times a gate that fades it (and the exploration noise) out within ``GATE_M`` of the target,
-so the final approach stays the operator's exact docking. The actor's last layer starts near zero,
-so an untrained policy lifts like the operator and PPO learns the corrections (residual policy
-learning, Silver et al. 2018). Without ``"prior"`` the actor's output is the mean itself.
+**Residual on the scripted operator** (``prior``, the baseline of ``configs/residual.yaml``): the
+mean is the action of the scripted three-phase operator (``liftpath.env.scripted``, plus its rules
+for the other crane: ``detour``, ``travel_depth``, ``clearing_radius``) computed from the
+observation alone and the crane's limits, which the parameters carry under ``"prior"`` (one row per
+crane, never trained), plus the actor's output times a gate that fades it (and the exploration
+noise) out within ``GATE_M`` of the target, so the final approach stays the operator's exact
+docking. The actor's last layer starts near zero, so an untrained policy lifts like the operator
+and PPO learns the corrections (residual policy learning, Silver et al. 2018). Without ``"prior"``
+the actor's output is the mean itself.
 """
 
 from __future__ import annotations

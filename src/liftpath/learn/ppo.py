@@ -49,13 +49,13 @@ from liftpath.learn.lanes import LaneParams, Lanes
 class PPOConfig:
     """Every knob of one PPO run (one curriculum stage)."""
 
-    num_envs: int = 4096
+    num_envs: int = 2048
     """parallel environments per rollout (C1 and C2 give each crane half of them)"""
-    num_steps: int = 16
+    num_steps: int = 32
     """control steps each environment runs per rollout (an update sees num_envs x num_steps)"""
-    update_epochs: int = 2
+    update_epochs: int = 4
     """passes over each rollout"""
-    num_minibatches: int = 4
+    num_minibatches: int = 16
     """minibatches each pass is split into"""
     gamma: float = 0.995
     """discount per control step (0.5 s); the lift takes 250-600 steps"""
@@ -80,9 +80,10 @@ class PPOConfig:
     """global gradient-norm clip"""
     hidden: tuple[int, ...] = (64, 64)
     """hidden layer widths of actor and critic (tanh)"""
-    init_log_std: float = -1.6
-    """initial log standard deviation of the action Gaussian (learned afterwards)"""
-    min_log_std: float = -5.0
+    init_log_std: float = -0.5
+    """initial log standard deviation of the action Gaussian (learned afterwards): sigma 0.6,
+    exploration that reaches the pick-up point"""
+    min_log_std: float = -1.0
     """floor of the exploration noise's log standard deviation while training"""
     min_log_std_final: float | None = None
     """where the floor falls to, linearly from ``floor_falls_from`` to ``floor_falls_to`` env
@@ -99,14 +100,17 @@ class PPOConfig:
     """where the penalty on action means begins"""
     normalize_obs: bool = True
     """normalise observations by running mean and variance (carried from stage to stage)"""
-    normalize_reward: bool = True
-    """divide rewards by the running standard deviation of the discounted return"""
+    normalize_reward: bool = False
+    """divide rewards by the running standard deviation of the discounted return (the paper's
+    reward needs it; the shaped reward has a fixed scale)"""
     reward_clip: float = 10.0
     """clip normalised rewards to +-this"""
-    share_params: bool = False
-    """one network for both cranes instead of one per crane"""
-    residual: bool = True
-    """act as the scripted operator plus a learned correction (see ``networks``)"""
+    share_params: bool = True
+    """one network for both cranes instead of one per crane (it tells them apart by their reach
+    and height in its observation)"""
+    residual: bool = False
+    """act as the scripted operator plus a learned correction (see ``networks``): the baseline
+    of ``configs/residual.yaml``; the default is the plain network, nothing scripted inside"""
     bc_updates: int = 0
     """behavioural-cloning updates of the scripted operator before PPO (0: none)"""
     bc_lr: float = 1e-3

@@ -31,7 +31,7 @@ import numpy as np
 from liftpath.env.core import DualCraneEnv, _initial_state, make
 from liftpath.env.types import EnvParams, unpack_task
 from liftpath.errors import LiftpathError
-from liftpath.learn.demos import SOURCES, Demos, make_demos
+from liftpath.learn.demos import ARRAYS, SOURCES, Demos, make_demos
 from liftpath.learn.evaluate import BASELINES, Policy, baseline, network_policy
 from liftpath.learn.operator import gate, prior_constants
 
@@ -91,7 +91,7 @@ def _recorder(env: DualCraneEnv, policy: Policy, n_episodes: int, length: int) -
 
 def _rows_of(rows: dict, keep: np.ndarray, first_episode: int) -> dict[str, np.ndarray]:
     """Rows of the kept episodes from per-step arrays (T, E, n, ...): by episode, crane, time."""
-    out = {k: [] for k in ("obs", "action", "crane", "episode", "done", "reward")}
+    out = {k: [] for k in ARRAYS}
     working = np.asarray(rows["working"])
     episode = first_episode
     for e in np.flatnonzero(keep):
@@ -110,12 +110,12 @@ def _rows_of(rows: dict, keep: np.ndarray, first_episode: int) -> dict[str, np.n
 
 
 def _concat(parts: list[dict]) -> dict[str, np.ndarray]:
-    shapes = {"obs": (0, 28), "action": (0, 3)}
+    """The parts' rows in one array each; empty arrays of the demos' shapes if none was kept."""
     return {
         k: np.concatenate([a for p in parts for a in p[k]])
         if any(p[k] for p in parts)
-        else np.zeros(shapes.get(k, (0,)))
-        for k in ("obs", "action", "crane", "episode", "done", "reward")
+        else np.zeros((0, *shape), dtype)
+        for k, (shape, dtype) in ARRAYS.items()
     }
 
 
