@@ -509,6 +509,14 @@ def test_the_training_release_tolerance_narrows_to_the_cranes_own(tmp_path):
     assert d_off(0.75)[0] == pytest.approx([own] * len(pools.lanes))
 
 
+def test_a_stage_run_alone_trains_and_checks_on_the_lifts_of_the_whole_curriculum(tmp_path):
+    config = config_from_dict({"n_tasks": 8})
+    alone = Curriculum(config, tmp_path / "alone", ["c2"])
+    whole = Curriculum(config, tmp_path / "whole", ["c1", "c2", "c3"])
+    assert alone._seeds("c2") == whole._seeds("c2") == (config.task_seed + 1, config.eval_seed + 1)
+    assert alone._seeds("c2") != whole._seeds("c1")
+
+
 def test_a_stage_may_keep_the_sites_tolerances_while_another_widens_them(tmp_path):
     config = config_from_dict(
         {

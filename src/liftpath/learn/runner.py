@@ -194,20 +194,26 @@ class Curriculum:
         results = dict(state["meta"]["results"]) if state else {}
         carry = self.init
         try:
-            for index, stage in enumerate(self.stages):
+            for stage in self.stages:
                 if stage in results:
                     carry = state["carry"] if state and state["meta"]["stage"] == stage else carry
                     continue
                 here = state if state and state["meta"]["stage"] == stage else None
-                results[stage], carry = self._stage(index, stage, carry, here, results, writer)
+                results[stage], carry = self._stage(stage, carry, here, results, writer)
                 state = None
         finally:
             writer.close()
         return results
 
+    def _seeds(self, stage: str) -> tuple[int, int]:
+        """The seeds of a stage's training and held-out lifts. They follow the stage's place in
+        the curriculum, not in this run, so that ``--stage c2 --init DIR`` trains and checks on
+        the lifts of a whole run's C2."""
+        index = STAGES.index(stage)
+        return self.config.task_seed + index, self.config.eval_seed + index
+
     def _stage(
         self,
-        index: int,
         stage: str,
         carry: tuple | None,
         resumed: dict | None,
@@ -218,10 +224,10 @@ class Curriculum:
         clock = _Clock()
         scfg = cfg.stages.get(stage, StageConfig())
         pcfg = cfg.stage_ppo(stage) if stage in cfg.stages else cfg.ppo
-        task_seed = cfg.task_seed + index
+        task_seed, eval_seed = self._seeds(stage)
         lanes, pools = self._lanes(stage, task_seed, cfg.n_tasks)
         params = self._starts(stage, lanes, pools, task_seed, 0)
-        eval_env, eval_params = self._env(stage, cfg.eval_seed + index, cfg.eval_episodes)
+        eval_env, eval_params = self._env(stage, eval_seed, cfg.eval_episodes)
         devices = _devices(pcfg, lanes)
         jitted = _compiled(pcfg, lanes, eval_env, cfg.eval_episodes, cfg.updates_per_chunk, devices)
         check = functools.partial(
@@ -232,10 +238,10 @@ class Curriculum:
             params=eval_params,
             rehearsed=self._rehearsed_checks(stage, scfg),
         )
-        key = jax.random.fold_in(jax.random.PRNGKey(cfg.seed), index)
+        key = jax.random.fold_in(jax.random.PRNGKey(cfg.seed), STAGES.index(stage))
         run = _StageRun(stage=stage, results=results, devices=devices)
         if resumed is None:
-            demos, run.imitation = self._stage_demos(stage, index, pcfg.demo_buffer)
+            demos, run.imitation = self._stage_demos(stage, pcfg.demo_buffer)
             run.ts = jitted.init(key, params, carry, demos)
             if pcfg.bc_updates:
                 run.ts, _ = jitted.bc(run.ts, params)
@@ -312,8 +318,7 @@ class Curriculum:
             return {}
         cfg, checks = self.config, {}
         for earlier in STAGES[: STAGES.index(stage)]:
-            seed = cfg.eval_seed + STAGES.index(earlier)
-            env, params = self._env(earlier, seed, cfg.eval_episodes)
+            env, params = self._env(earlier, self._seeds(earlier)[1], cfg.eval_episodes)
             checks[earlier] = (episode_runner(env, network_policy, cfg.eval_episodes), params)
         return checks
 
@@ -465,7 +470,7 @@ class Curriculum:
             return load_demos(path)
         return load_demos(spec)
 
-    def _stage_demos(self, stage: str, index: int, size: int) -> tuple[dict | None, dict]:
+    def _stage_demos(self, stage: str, size: int) -> tuple[dict | None, dict]:
         """The stage's demonstration buffer (None without demos) and what went into it."""
         specs = self.config.stages[stage].demos if stage in self.config.stages else ()
         if not any(s is not None for s in specs):
@@ -474,7 +479,7 @@ class Curriculum:
         per_crane += [None] * (2 - len(per_crane))
         rows = [0 if d is None else int(np.sum(d.crane == k)) for k, d in enumerate(per_crane)]
         info = {"demos": list(specs), "demo_rows": rows}
-        return demo_buffer(per_crane, size, self.config.demo_seed + index), info
+        return demo_buffer(per_crane, size, self.config.demo_seed + STAGES.index(stage)), info
 
     # LOGS AND CHECKPOINTS
 
@@ -554,9 +559,8 @@ class Curriculum:
         stage = meta.get("stage")
         if stage not in self.stages:
             raise LiftpathError(f"{path}: checkpoint is of stage {stage!r}, not of this run")
-        index = self.stages.index(stage)
         pcfg = self.config.stage_ppo(stage)
-        lanes, params = self._lanes(stage, self.config.task_seed + index, self.config.n_tasks)
+        lanes, params = self._lanes(stage, self._seeds(stage)[0], self.config.n_tasks)
         demos = None
         if meta.get("imitation", {}).get("demos"):
             demos = empty_buffer(lanes.n_slots, pcfg.demo_buffer)
