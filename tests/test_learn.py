@@ -513,7 +513,8 @@ def test_a_stage_run_alone_trains_and_checks_on_the_lifts_of_the_whole_curriculu
     config = config_from_dict({"n_tasks": 8})
     alone = Curriculum(config, tmp_path / "alone", ["c2"])
     whole = Curriculum(config, tmp_path / "whole", ["c1", "c2", "c3"])
-    assert alone._seeds("c2") == whole._seeds("c2") == (config.task_seed + 1, config.eval_seed + 1)
+    seeds = (config.task_seed + 1, config.eval_seed + 1, config.demo_seed + 1)
+    assert alone._seeds("c2") == whole._seeds("c2") == seeds
     assert alone._seeds("c2") != whole._seeds("c1")
 
 

@@ -82,6 +82,14 @@ def stages_for(stage: str) -> list[str]:
     return [stage]
 
 
+class StageSeeds(NamedTuple):
+    """The seeds of one stage's lifts (``CurriculumConfig``'s seeds plus the stage's index)."""
+
+    task: int  # its training lifts
+    held_out: int  # its held-out lifts
+    demos: int  # the lifts its demonstrations are recorded on
+
+
 class Curriculum:
     """One curriculum run in a folder. ``Curriculum(config, folder, stages).run()``."""
 
@@ -205,12 +213,12 @@ class Curriculum:
             writer.close()
         return results
 
-    def _seeds(self, stage: str) -> tuple[int, int]:
-        """The seeds of a stage's training and held-out lifts. They follow the stage's place in
-        the curriculum, not in this run, so that ``--stage c2 --init DIR`` trains and checks on
-        the lifts of a whole run's C2."""
-        index = STAGES.index(stage)
-        return self.config.task_seed + index, self.config.eval_seed + index
+    def _seeds(self, stage: str) -> StageSeeds:
+        """The seeds of a stage's lifts. They follow the stage's place in the curriculum, not in
+        this run, so that ``--stage c2 --init DIR`` trains and checks on the lifts of a whole
+        run's C2."""
+        index, cfg = STAGES.index(stage), self.config
+        return StageSeeds(cfg.task_seed + index, cfg.eval_seed + index, cfg.demo_seed + index)
 
     def _stage(
         self,
@@ -224,7 +232,7 @@ class Curriculum:
         clock = _Clock()
         scfg = cfg.stages.get(stage, StageConfig())
         pcfg = cfg.stage_ppo(stage) if stage in cfg.stages else cfg.ppo
-        task_seed, eval_seed = self._seeds(stage)
+        task_seed, eval_seed, _ = self._seeds(stage)
         lanes, pools = self._lanes(stage, task_seed, cfg.n_tasks)
         params = self._starts(stage, lanes, pools, task_seed, 0)
         eval_env, eval_params = self._env(stage, eval_seed, cfg.eval_episodes)
@@ -318,7 +326,7 @@ class Curriculum:
             return {}
         cfg, checks = self.config, {}
         for earlier in STAGES[: STAGES.index(stage)]:
-            env, params = self._env(earlier, self._seeds(earlier)[1], cfg.eval_episodes)
+            env, params = self._env(earlier, self._seeds(earlier).held_out, cfg.eval_episodes)
             checks[earlier] = (episode_runner(env, network_policy, cfg.eval_episodes), params)
         return checks
 
@@ -417,9 +425,8 @@ class Curriculum:
         theta)."""
         from liftpath.learn.record import rollout_demos
 
-        cfg = self.config
-        index = STAGE_ORDER.index(stage)
-        env, params = self._env(stage, cfg.demo_seed + index, cfg.demo_episodes)
+        cfg, seed = self.config, self._seeds(stage).demos
+        env, params = self._env(stage, seed, cfg.demo_episodes)
         if source in DEMO_SOURCES:
             policy, theta, detail = baseline(source, params)
         else:
@@ -428,7 +435,7 @@ class Curriculum:
         meta = {"site": cfg.site or "casestudy", "stage": stage, "source": source}
         return rollout_demos(
             env, params, policy, theta, cfg.demo_episodes, meta | {"source_detail": detail},
-            cfg.demo_noise, cfg.demo_seed + index,
+            cfg.demo_noise, seed,
         )  # fmt: skip
 
     def _record_stage_demos(self, stage: str, theta: tuple) -> Path:
@@ -479,7 +486,7 @@ class Curriculum:
         per_crane += [None] * (2 - len(per_crane))
         rows = [0 if d is None else int(np.sum(d.crane == k)) for k, d in enumerate(per_crane)]
         info = {"demos": list(specs), "demo_rows": rows}
-        return demo_buffer(per_crane, size, self.config.demo_seed + STAGES.index(stage)), info
+        return demo_buffer(per_crane, size, self._seeds(stage).demos), info
 
     # LOGS AND CHECKPOINTS
 
@@ -560,7 +567,7 @@ class Curriculum:
         if stage not in self.stages:
             raise LiftpathError(f"{path}: checkpoint is of stage {stage!r}, not of this run")
         pcfg = self.config.stage_ppo(stage)
-        lanes, params = self._lanes(stage, self._seeds(stage)[0], self.config.n_tasks)
+        lanes, params = self._lanes(stage, self._seeds(stage).task, self.config.n_tasks)
         demos = None
         if meta.get("imitation", {}).get("demos"):
             demos = empty_buffer(lanes.n_slots, pcfg.demo_buffer)
