@@ -17,7 +17,7 @@ from liftpath.env.tasks import random_lift_tasks
 from liftpath.errors import LiftpathError
 from liftpath.learn import checkpoint, operator
 from liftpath.learn.config import config_from_dict, load_config
-from liftpath.learn.evaluate import evaluate, scripted_policy, summarise
+from liftpath.learn.evaluate import run_episodes, scripted_policy, summarise
 from liftpath.learn.plots import learning_curve
 from liftpath.learn.ppo import PPO, PPOConfig
 from liftpath.learn.runner import Curriculum
@@ -368,14 +368,19 @@ def test_the_default_config_file_is_the_default_and_trains_the_plain_network():
 
 def test_evaluation_of_the_scripted_operator_matches_a_hand_computation(site):
     env, params = lenv.make(stage="c1", tasks="casestudy")
-    result = evaluate(env, params, scripted_policy, params, 2)
+    episodes = run_episodes(env, params, scripted_policy, params, 2)
+    result = summarise(params, episodes)
     step = jax.jit(env.step_no_reset)
-    times, ratios, least, outside = [], [], np.inf, np.inf
+    times, ratios, least, outside, slewed = [], [], np.inf, np.inf, []
     for task in range(2):
         state = lenv.core._initial_state(params, task)
         k = int(np.flatnonzero(np.asarray(params.tasks.active[task]))[0])
+        slewed.append(0.0)
         for _ in range(params.max_steps):
+            before = state
             _, state, _, term, trunc, info = step(state, scripted_action(params, state), params)
+            if bool(before.loaded[k]):
+                slewed[-1] += abs(float(state.q[k, 0] - before.q[k, 0]))
             least = min(least, float(info["external_clearance"][k]))
             if not bool(info["in_corridor"][k]):
                 outside = min(outside, float(info["external_clearance"][k]))
@@ -391,6 +396,9 @@ def test_evaluation_of_the_scripted_operator_matches_a_hand_computation(site):
     assert result["success_rate"] == 1.0 and result["collision_rate"] == 0.0
     assert result["mean_lift_time_s"] == pytest.approx(np.mean(times))
     assert result["lift_time_ratio"] == pytest.approx(np.mean(ratios), rel=1e-5)
+    k = np.argmax(np.asarray(params.tasks.active[:2]), -1)
+    np.testing.assert_allclose(episodes["loaded_slew"][[0, 1], k], slewed, rtol=1e-5)
+    assert min(slewed) > 0.1 and result["long_way_rate"] == np.mean(np.array(slewed) > np.pi)
     assert result["success_by_crane"] == [1.0, 1.0]  # one case-study lift each
     assert result["min_external_clearance_m"] == pytest.approx(least)
     assert result["min_external_clearance_outside_m"] == pytest.approx(outside)
@@ -406,6 +414,7 @@ def canned_episodes(success):
         "task": np.arange(n),
         "success": np.asarray(success),
         "released_at": np.full((n, 2), 100),
+        "loaded_slew": np.full((n, 2), 1.0),
         "collision": np.zeros(n, bool),
         **{k: np.ones(n) for k in ("min_external", "min_external_outside")},
         "min_internal": np.full(n, np.inf),
@@ -423,6 +432,17 @@ def test_success_by_crane_counts_each_crane_over_its_own_lifts(c1):
     assert summarise(params, episodes)["success_by_crane"] == [0.0, 1.0]
     only_first = {k: v[first] for k, v in episodes.items()}
     assert summarise(params, only_first)["success_by_crane"] == [0.0, None]
+
+
+def test_a_loaded_slew_of_over_half_a_turn_counts_as_the_long_way_round(c1):
+    _, params = c1
+    episodes = canned_episodes(np.ones(len(params.tasks.active), bool))
+    assert summarise(params, episodes)["long_way_rate"] == 0.0  # one radian each
+    episodes["loaded_slew"][:4] = np.pi + 0.01  # the long way round, in the first four lifts
+    rate = summarise(params, episodes)["long_way_rate"]
+    assert rate == pytest.approx(4 / len(episodes["task"]))
+    episodes["success"][:] = False  # failed lifts are not counted
+    assert summarise(params, episodes)["long_way_rate"] is None
 
 
 def test_the_time_optimal_bound_uses_trapezoidal_and_triangular_profiles():
@@ -461,6 +481,7 @@ def test_evaluate_json_reports_every_metric_of_the_bundled_policies(monkeypatch,
         "min_internal_clearance_m",
         "mean_lift_time_s",
         "lift_time_ratio",
+        "long_way_rate",
     ):
         assert key in result
 

@@ -191,6 +191,7 @@ def evaluate_command(
         ("least internal clearance [m]", _num(result["min_internal_clearance_m"])),
         ("mean lift time [s]", _num(result["mean_lift_time_s"], 1)),
         ("lift time / time-optimal bound", _num(result["lift_time_ratio"])),
+        ("loaded slews the long way round", _pct(result["long_way_rate"])),
     ]
     if shield:
         rows.append(("steps the shield changed", f"{result['shield_interventions']:,}"))
@@ -219,8 +220,8 @@ def export_onnx_command(
     )
 
 
-def _pct(x: float) -> str:
-    return f"{x:.1%}"
+def _pct(x: float | None) -> str:
+    return "-" if x is None else f"{x:.1%}"
 
 
 def _num(x: float | None, digits: int = 2) -> str:

@@ -15,6 +15,10 @@ noise. Reported over all episodes:
   successful episodes (one lift per moving crane);
 - ``lift_time_ratio``: mean over those lifts of lift time / ``lower_bound_time`` (each axis at its
   limits, no obstacles; see ``liftpath.plan.timing``);
+- ``long_way_rate``: the fraction of those lifts whose loaded slew turned through more than half a
+  turn, where the short way round is never longer: the module went the long way round (or
+  swung to and fro as far). A parked crane (C2) can make it the only way; elsewhere it is time
+  lost;
 - ``success_by_crane``: per crane, the success rate of the episodes in which it has a lift (None
   for a crane that has none), so that a network that learned one crane's lifts and not the
   other's shows;
@@ -59,6 +63,7 @@ def episode_runner(env: DualCraneEnv, policy: Policy, n_episodes: int) -> Callab
             "collision": jnp.zeros((b,), bool),
             "length": jnp.zeros((b,), jnp.int32),
             "released_at": jnp.full((b, n), -1, jnp.int32),
+            "loaded_slew": jnp.zeros((b, n)),
             "min_external": jnp.full((b,), jnp.inf),
             "min_external_outside": jnp.full((b,), jnp.inf),
             "min_internal": jnp.full((b,), jnp.inf),
@@ -84,6 +89,8 @@ def episode_runner(env: DualCraneEnv, policy: Policy, n_episodes: int) -> Callab
                 "released_at": jnp.where(
                     live[:, None] & info["released"], state2.t[:, None], acc["released_at"]
                 ),
+                "loaded_slew": acc["loaded_slew"]
+                + jnp.where(live[:, None] & state.loaded, _slewed(state, state2), 0.0),
                 "min_external": jnp.where(
                     live, jnp.minimum(acc["min_external"], ext), acc["min_external"]
                 ),
@@ -113,6 +120,11 @@ def episode_runner(env: DualCraneEnv, policy: Policy, n_episodes: int) -> Callab
     return jax.jit(run)
 
 
+def _slewed(before: EnvState, after: EnvState) -> chex.Array:
+    """(B, n) how far [rad] each crane slewed in a step, whichever way."""
+    return jnp.abs(after.q[..., 0] - before.q[..., 0])
+
+
 def _intervened(info: dict) -> chex.Array:
     """(B,) whether the shield changed any crane's command in this step (never without one)."""
     if "shield_intervened" not in info:
@@ -134,13 +146,14 @@ def summarise(params: EnvParams, episodes: dict[str, np.ndarray]) -> dict[str, f
     active = np.asarray(t.active)[episodes["task"]]  # (E, n)
     start, pick, place = (np.asarray(x)[episodes["task"]] for x in (t.start_q, t.pick_q, t.place_q))
     v_max, a_max = np.asarray(params.cranes.v_max), np.asarray(params.cranes.a_max)
-    times, ratios = [], []
+    times, ratios, long_way = [], [], []
     for e in np.flatnonzero(episodes["success"]):
         for k in np.flatnonzero(active[e]):
             lift = float(episodes["released_at"][e, k]) * float(params.dt)
             bound = lower_bound_time((v_max[k], a_max[k]), start[e, k], pick[e, k], place[e, k])
             times.append(lift)
             ratios.append(lift / bound if bound > 0 else float("nan"))
+            long_way.append(episodes["loaded_slew"][e, k] > np.pi)
     n_ep = len(episodes["success"])
 
     def least(x: np.ndarray) -> float | None:
@@ -160,6 +173,7 @@ def summarise(params: EnvParams, episodes: dict[str, np.ndarray]) -> dict[str, f
         "min_internal_clearance_m": least(episodes["min_internal"]),
         "mean_lift_time_s": float(np.mean(times)) if times else None,
         "lift_time_ratio": float(np.mean(ratios)) if ratios else None,
+        "long_way_rate": float(np.mean(long_way)) if long_way else None,
         "success_by_crane": by_crane,
         "shield_interventions": int(np.sum(episodes["interventions"])),
         "steps": int(np.sum(episodes["length"])),
