@@ -380,7 +380,7 @@ def test_evaluation_of_the_scripted_operator_matches_a_hand_computation(site):
             before = state
             _, state, _, term, trunc, info = step(state, scripted_action(params, state), params)
             if bool(before.loaded[k]):
-                slewed[-1] += abs(float(state.q[k, 0] - before.q[k, 0]))
+                slewed[-1] += abs(np.angle(np.exp(1j * float(state.q[k, 0] - before.q[k, 0]))))
             least = min(least, float(info["external_clearance"][k]))
             if not bool(info["in_corridor"][k]):
                 outside = min(outside, float(info["external_clearance"][k]))

@@ -35,6 +35,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from liftpath.crane.kinematics import wrap_angle
 from liftpath.env.core import DualCraneEnv, _initial_state
 from liftpath.env.types import EnvParams, EnvState, unpack_task
 from liftpath.plan.timing import lower_bound_time
@@ -121,8 +122,8 @@ def episode_runner(env: DualCraneEnv, policy: Policy, n_episodes: int) -> Callab
 
 
 def _slewed(before: EnvState, after: EnvState) -> chex.Array:
-    """(B, n) how far [rad] each crane slewed in a step, whichever way."""
-    return jnp.abs(after.q[..., 0] - before.q[..., 0])
+    """(B, n) how far [rad] each crane slewed in a step, whichever way (across ±π too)."""
+    return jnp.abs(wrap_angle(after.q[..., 0] - before.q[..., 0]))
 
 
 def _intervened(info: dict) -> chex.Array:
