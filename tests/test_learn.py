@@ -371,11 +371,12 @@ def test_evaluation_of_the_scripted_operator_matches_a_hand_computation(site):
     episodes = run_episodes(env, params, scripted_policy, params, 2)
     result = summarise(params, episodes)
     step = jax.jit(env.step_no_reset)
-    times, ratios, least, outside, slewed = [], [], np.inf, np.inf, []
+    times, ratios, least, outside, slewed, lifting = [], [], np.inf, np.inf, [], []
     for task in range(2):
         state = lenv.core._initial_state(params, task)
         k = int(np.flatnonzero(np.asarray(params.tasks.active[task]))[0])
         slewed.append(0.0)
+        lifting.append(k)
         for _ in range(params.max_steps):
             before = state
             _, state, _, term, trunc, info = step(state, scripted_action(params, state), params)
@@ -396,8 +397,7 @@ def test_evaluation_of_the_scripted_operator_matches_a_hand_computation(site):
     assert result["success_rate"] == 1.0 and result["collision_rate"] == 0.0
     assert result["mean_lift_time_s"] == pytest.approx(np.mean(times))
     assert result["lift_time_ratio"] == pytest.approx(np.mean(ratios), rel=1e-5)
-    k = np.argmax(np.asarray(params.tasks.active[:2]), -1)
-    np.testing.assert_allclose(episodes["loaded_slew"][[0, 1], k], slewed, rtol=1e-5)
+    np.testing.assert_allclose(episodes["loaded_slew"][[0, 1], lifting], slewed, rtol=1e-5)
     assert min(slewed) > 0.1 and result["long_way_rate"] == np.mean(np.array(slewed) > np.pi)
     assert result["success_by_crane"] == [1.0, 1.0]  # one case-study lift each
     assert result["min_external_clearance_m"] == pytest.approx(least)
