@@ -362,9 +362,16 @@ def make_env(
         max_steps=max_steps,
     )
     if first_observations:
-        tasks = tasks.replace(start_obs=_first_observations(env, params))
-        params = params.replace(tasks=tasks, task_table=pack_tasks(tasks))
+        params = with_first_observations(env, params)
     return env, params
+
+
+def with_first_observations(env: DualCraneEnv, params: EnvParams) -> EnvParams:
+    """``params`` with every task's first observation (after its start changed)."""
+    tasks = params.tasks.complete()  # one tree whatever made the pool: one compilation
+    params = params.replace(tasks=tasks)
+    tasks = tasks.replace(start_obs=_first_observations(env, params))
+    return params.replace(tasks=tasks, task_table=pack_tasks(tasks))
 
 
 def _travel_heights(site: Site, clear_z: float, load_height: float) -> chex.Array:

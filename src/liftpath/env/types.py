@@ -32,6 +32,18 @@ class TaskPool:
     # (centre, half-width [rad]; half-width < 0: none), empty (0) and loaded (1); see
     # env.core.parked_ways. None: none anywhere
 
+    def complete(self) -> TaskPool:
+        """The pool with its optional fields that are None filled as ``pack_tasks`` fills them
+        (no first observation, none loaded, nothing blocked): one pytree shape whatever made it."""
+        p, n = self.start_q.shape[:2]
+        fill = {"blocked": (NO_SECTOR, jnp.float32), "start_loaded": (False, bool)}
+        filled = {
+            name: jnp.full((p, *shape), *fill.get(name, (0.0, jnp.float32)))
+            for name, shape in _row_layout(n)
+            if getattr(self, name) is None
+        }
+        return self.replace(**filled) if filled else self
+
 
 @chex.dataclass(frozen=True)
 class EnvParams:
@@ -108,13 +120,11 @@ NO_SECTOR = -1.0
 
 def pack_tasks(pool: TaskPool) -> chex.Array:
     """Every task of a pool as one row (p, F) of float32, so that a reset reads one slice."""
+    pool = pool.complete()
     p, n = pool.start_q.shape[:2]
-    columns = []
-    for name, shape in _row_layout(n):
-        value = getattr(pool, name)
-        if value is None:
-            value = jnp.full((p, *shape), NO_SECTOR if name == "blocked" else 0.0)
-        columns.append(jnp.asarray(value, jnp.float32).reshape(p, -1))
+    columns = [
+        jnp.asarray(getattr(pool, name), jnp.float32).reshape(p, -1) for name, _ in _row_layout(n)
+    ]
     return jnp.concatenate(columns, -1)
 
 

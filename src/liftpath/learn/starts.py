@@ -27,12 +27,12 @@ import jax.numpy as jnp
 from liftpath.crane.kinematics import wrap_angle
 from liftpath.env.core import (
     DualCraneEnv,
-    _first_observations,
     _initial_state,
     _task_fields,
     slew_to_go,
+    with_first_observations,
 )
-from liftpath.env.types import EnvParams, EnvState, pack_tasks
+from liftpath.env.types import EnvParams, pack_tasks
 
 LOADED_FROM = 2
 """the legs from this one on carry the module"""
@@ -61,26 +61,43 @@ def along_the_way(
     ``close`` of them (drawn apart, and winning) close to an obstacle or the other crane."""
     if fraction <= 0 and close <= 0:
         return params
-    return _along_the_way(env, params, jnp.float32(fraction), jnp.float32(close), key)
+    params = _moved_starts(env, params, jnp.float32(fraction), jnp.float32(close), key)
+    return with_first_observations(env, params)  # apart: make_env compiled it for this pool
 
 
 @functools.partial(jax.jit, static_argnums=0)
-def _along_the_way(
+def _moved_starts(
     env: DualCraneEnv,
     params: EnvParams,
     fraction: chex.Array,
     close: chex.Array,
     key: chex.PRNGKey,
 ) -> EnvParams:
-    params = _part_way(env, params, fraction, key)
-    params = _close_to_trouble(env, params, close, jax.random.fold_in(key, 1))
-    tasks = params.tasks.replace(start_obs=_first_observations(env, params))
+    """Every candidate start (one part-way, ``CLOSE_TRIES`` close) checked in one clearance
+    query: each copy of the engine in a program costs seconds of compilation."""
+    t = params.tasks
+    part_q, part_loaded, moved = _part_way(params, fraction, key)
+    k_pick, k_q = jax.random.split(jax.random.fold_in(key, 1))
+    tries = _close_tries(params, k_q)
+    q = jnp.concatenate([part_q[None], tries])
+    loaded = jnp.concatenate([part_loaded[None], jnp.zeros(tries.shape[:-1], bool)])
+    ok, near = jax.vmap(lambda q, loaded: _checked(env, params, q, loaded))(q, loaded)
+    keep = ok[0][:, None] | ~moved
+    start_q = jnp.where(keep[..., None], part_q, t.start_q)
+    start_loaded = jnp.where(keep, part_loaded, False)
+    good = ok[1:] & near[1:]  # (tries, p)
+    p = t.start_q.shape[0]
+    use = (jax.random.uniform(k_pick, (p,)) < close) & jnp.any(good, 0)
+    tasks = t.replace(
+        start_q=jnp.where(use[:, None, None], tries[jnp.argmax(good, 0), jnp.arange(p)], start_q),
+        start_loaded=jnp.where(use[:, None], False, start_loaded),
+    )
     return params.replace(tasks=tasks, task_table=pack_tasks(tasks))
 
 
-def _part_way(
-    env: DualCraneEnv, params: EnvParams, fraction: chex.Array, key: chex.PRNGKey
-) -> EnvParams:
+def _part_way(params: EnvParams, fraction: chex.Array, key: chex.PRNGKey) -> tuple:
+    """(q (p, n, 3), loaded (p, n), moved (p, 1)): each lift, for ``fraction`` of them, at a
+    random point of its way; the others at their own start."""
     t = params.tasks
     p, n = t.start_q.shape[:2]
     k_pick, k_leg, k_at = jax.random.split(key, 3)
@@ -96,53 +113,34 @@ def _part_way(
     q = q.at[..., 0].set(wrap_angle(q[..., 0]))
     moved = jax.random.uniform(k_pick, (p, 1)) < fraction
     q = jnp.where(moved[..., None] & t.active[..., None], q, t.start_q)
-    loaded = moved & t.active & (leg >= LOADED_FROM)
-    tasks = t.replace(start_q=q, start_loaded=loaded)
-    candidate = params.replace(tasks=tasks, task_table=pack_tasks(tasks))
-    states = jax.vmap(lambda task: _initial_state(candidate, task))(jnp.arange(p))
-    ok, _ = jax.vmap(lambda state: _within_rules(env, candidate, state))(states)
-    keep = ok[:, None] | ~moved
-    tasks = t.replace(
-        start_q=jnp.where(keep[..., None], q, t.start_q),
-        start_loaded=jnp.where(keep, loaded, False),
-    )
-    return params.replace(tasks=tasks, task_table=pack_tasks(tasks))
+    return q, moved & t.active & (leg >= LOADED_FROM), moved
 
 
-def _within_rules(env: DualCraneEnv, params: EnvParams, state: EnvState) -> tuple:
-    """Whether a start keeps every rule, and its clearances."""
-    clr = env.clearance(params, state)
-    present = _task_fields(state).present
-    return jnp.all(clr.external_ok | ~present) & jnp.all(clr.internal_ok), clr
-
-
-def _close_to_trouble(
-    env: DualCraneEnv, params: EnvParams, fraction: chex.Array, key: chex.PRNGKey
-) -> EnvParams:
-    """``fraction`` of the pool's lifts start, empty, at the first of ``CLOSE_TRIES`` random
-    configurations of their lifting cranes that keeps every rule with little to spare."""
+def _close_tries(params: EnvParams, key: chex.PRNGKey) -> chex.Array:
+    """(CLOSE_TRIES, p, n, 3) random configurations of each lift's lifting cranes anywhere in
+    their workspace (the others where they start)."""
     t, c = params.tasks, params.cranes
-    p, n = t.start_q.shape[:2]
-    k_pick, k_q = jax.random.split(key)
     lo = c.q_min.at[:, 0].set(-jnp.pi)
     hi = c.q_max.at[:, 0].set(jnp.pi)
-    tries = jax.random.uniform(k_q, (CLOSE_TRIES, p, n, 3), minval=lo, maxval=hi)
-    tries = jnp.where(t.active[None, ..., None], tries, t.start_q[None])
+    tries = jax.random.uniform(key, (CLOSE_TRIES, *t.start_q.shape), minval=lo, maxval=hi)
+    return jnp.where(t.active[None, ..., None], tries, t.start_q[None])
+
+
+def _checked(
+    env: DualCraneEnv, params: EnvParams, q: chex.Array, loaded: chex.Array
+) -> tuple[chex.Array, chex.Array]:
+    """(p,) for every lift at ``q`` (p, n, 3) carrying ``loaded`` (p, n): whether it keeps every
+    rule, and whether it is close (within ``CLOSE_EXTERNAL_M`` of the clearance rule to an
+    obstacle, or ``CLOSE_INTERNAL_M`` of the separation rule to the other crane)."""
     external_band = params.rules[0] + CLOSE_EXTERNAL_M
     internal_band = params.rules[1] + CLOSE_INTERNAL_M
 
-    def close_and_safe(q: chex.Array, task: chex.Array) -> chex.Array:
-        state = _initial_state(params, task).replace(q=q, loaded=jnp.zeros((n,), bool))
-        ok, clr = _within_rules(env, params, state)
-        near = jnp.any((clr.external < external_band) & _task_fields(state).active)
-        return ok & (near | jnp.any(clr.internal < internal_band))
+    def check(task: chex.Array) -> tuple:
+        state = _initial_state(params, task).replace(q=q[task], loaded=loaded[task])
+        clr = env.clearance(params, state)
+        f = _task_fields(state)
+        ok = jnp.all(clr.external_ok | ~f.present) & jnp.all(clr.internal_ok)
+        near = jnp.any((clr.external < external_band) & f.active)
+        return ok, near | jnp.any(clr.internal < internal_band)
 
-    index = jnp.arange(p)
-    good = jax.vmap(lambda qs: jax.vmap(close_and_safe)(qs, index))(tries)  # (tries, p)
-    use = (jax.random.uniform(k_pick, (p,)) < fraction) & jnp.any(good, 0)
-    q = tries[jnp.argmax(good, 0), index]
-    tasks = t.replace(
-        start_q=jnp.where(use[:, None, None], q, t.start_q),
-        start_loaded=jnp.where(use[:, None], False, t.start_loaded),
-    )
-    return params.replace(tasks=tasks, task_table=pack_tasks(tasks))
+    return jax.vmap(check)(jnp.arange(q.shape[0]))
