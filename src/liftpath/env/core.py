@@ -416,16 +416,21 @@ def _safe(env: DualCraneEnv, params: EnvParams, separation: chex.Array) -> chex.
     def safe(task: chex.Array) -> chex.Array:
         state = _initial_state(params, task)
         t = _task_fields(state)
-        start = env.clearance(params, state)
-        ok = jnp.all(start.external_ok | ~t.present) & jnp.all(start.internal_ok)
         cranes = jnp.tile(jnp.arange(state.q.shape[0]), 2)  # each crane at its pick, then place
         goals = jnp.concatenate([t.pick_q, t.place_q])
-
-        def room(k: chex.Array, goal: chex.Array) -> chex.Array:
-            at = state.replace(q=state.q.at[k].set(goal), loaded=state.loaded.at[k].set(True))
-            return jnp.all(env.clearance(params, at).internal >= separation)
-
-        return ok & jnp.all(jax.vmap(room)(cranes, goals) | ~t.active[cranes])
+        # the start, then each goal: one clearance query (each copy compiles for seconds)
+        at_goal = jnp.arange(len(cranes)), cranes
+        q = jnp.tile(state.q, (len(cranes), 1, 1)).at[at_goal].set(goals)
+        q = jnp.concatenate([state.q[None], q])
+        loaded = jnp.tile(state.loaded, (len(cranes), 1)).at[at_goal].set(True)
+        loaded = jnp.concatenate([state.loaded[None], loaded])
+        clr = jax.vmap(lambda q, hooked: env.clearance(params, state.replace(q=q, loaded=hooked)))(
+            q, loaded
+        )
+        ok = jnp.all(clr.external_ok[0] | ~t.present) & jnp.all(clr.internal_ok[0])
+        room = clr.internal[1:] >= separation
+        room = jnp.all(room, tuple(range(1, room.ndim)))
+        return ok & jnp.all(room | ~t.active[cranes])
 
     return jax.vmap(safe)(jnp.arange(params.task_table.shape[0]))
 
