@@ -4,6 +4,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from liftpath.env import core
 from liftpath.env.core import _initial_state, _task_fields, make
 from liftpath.env.scripted import scripted_action
 from liftpath.learn.starts import CLOSE_EXTERNAL_M, CLOSE_INTERNAL_M, along_the_way
@@ -28,6 +29,22 @@ def test_moved_starts_keep_the_rules_and_carry_the_module_after_the_pick_up():
     first = jax.vmap(lambda s: env.observe(moved, s, env.clearance(moved, s))[0])(states)
     np.testing.assert_allclose(moved.tasks.start_obs, first, atol=1e-4)  # 1 cm differences
     assert np.asarray(moved.tasks.start_obs[..., 10])[active].mean() > 0.3  # "carries" entry
+
+
+def test_moved_starts_take_their_first_observations_through_make_envs_program(monkeypatch):
+    # one trace of the first observations serves a pool and its moved starts: the pool make_env
+    # builds and the moved one have one tree and one abstract value per leaf
+    env, params = make(stage="c1", n_tasks=12, seed=7)
+    traces = []
+
+    def counted(params, task):
+        traces.append(task)
+        return _initial_state(params, task)
+
+    monkeypatch.setattr(core, "_initial_state", counted)
+    moved = along_the_way(env, params, 0.5, jax.random.PRNGKey(2), close=0.5)
+    assert traces == []
+    assert jax.tree_util.tree_structure(moved) == jax.tree_util.tree_structure(params)
 
 
 def test_no_moved_starts_leaves_the_pool_as_it_was():
