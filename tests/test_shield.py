@@ -13,7 +13,15 @@ from conftest import run_cli
 from liftpath.env.core import _initial_state, make
 from liftpath.env.types import ShieldMemory
 from liftpath.learn.evaluate import random_policy, run_episodes, summarise
-from liftpath.shield import _back_off, _choose, envelope, shield_command, shielded
+from liftpath.shield import (
+    _back_off,
+    _choose,
+    _envelopes,
+    _options,
+    envelope,
+    shield_command,
+    shielded,
+)
 
 
 @pytest.fixture(scope="module")
@@ -114,6 +122,36 @@ def test_without_the_shield_random_commands_lead_safe_states_out_of_safety(check
             lost += not bool(is_safe(plain_step(s, action)))
     assert safe >= 50
     assert lost > 0
+
+
+def test_two_simulations_judge_every_option_as_its_own_whole_envelope_does(guarded):
+    """The shield checks only what the commands change (``_envelopes``). On the states that
+    shielded random commands visit, where braking keeps the rules, each option's verdict is the
+    one its whole joint envelope gives."""
+    _, senv, params = guarded
+    step = jax.vmap(senv.step_no_reset, in_axes=(0, 0, None))
+
+    def verdicts(s, wanted):
+        whole = jax.vmap(lambda c: envelope(senv, params, s, c)[0])(_options(wanted)[:-1])
+        return whole, _envelopes(senv, params, s, wanted)[0]
+
+    @jax.jit
+    def compare(key):
+        first = jax.vmap(lambda i: _initial_state(params, i % 32))(jnp.arange(64))
+
+        def visit(s, k):
+            commands = jax.random.uniform(k, (64, 2, 3), minval=-1.0, maxval=1.0)
+            return step(s, commands, params)[1], s
+
+        _, states = jax.lax.scan(visit, first, jax.random.split(key, 60))
+        states = jax.tree_util.tree_map(lambda x: x.reshape(-1, *x.shape[2:]), states)
+        wanted = jnp.sign(jax.random.uniform(key, (states.q.shape[0], 2, 3), minval=-1.0))
+        return jax.vmap(verdicts)(states, wanted)
+
+    whole, fast = (np.asarray(x) for x in compare(jax.random.PRNGKey(5)))
+    np.testing.assert_array_equal(fast, whole)
+    assert (~whole[:, 0]).mean() > 0.01  # the commands together are sometimes refused,
+    assert (~whole[:, 1:]).any(axis=0).all()  # and each crane's alone sometimes
 
 
 def test_random_commands_collide_without_the_shield_and_never_with_it(guarded):

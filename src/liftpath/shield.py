@@ -110,7 +110,7 @@ def shield_command(
     asked = commanded(state, action)
     wanted = jnp.where((mem.backing > 0)[:, None], mem.retreat, asked * _slow_down(cfg, mem))
     options = _options(wanted)  # (C, n, 3), every crane braking last
-    safe, margin = jax.vmap(lambda c: envelope(env, params, state, c))(options[:-1])
+    safe, margin = _envelopes(env, params, state, wanted)
     choice = _choose(cfg, params, state, safe)
     command = options[choice]
     held = jnp.any(jnp.abs(wanted - command) > 0, -1)
@@ -126,9 +126,7 @@ def envelope(
     """Whether the braking envelope of ``command`` (n, 3) keeps every rule with the stop zone's
     margin (one flag for all cranes), and each crane's least margin in it [m] (n,)."""
     cfg = env.guard
-    stop = cfg.rules.stop_margin_m
-    rules = params.rules.at[0].add(stop).at[1].add(stop)  # the corridor's own rule stays
-    checked = params.replace(rules=rules)
+    rules, checked = _stop_zone(env, params)
     present = _task_fields(state).present
     cap = env.plan.cap
 
@@ -142,6 +140,65 @@ def envelope(
 
     _, (ok, margin) = jax.lax.scan(step, state, jnp.arange(cfg.horizon))
     return jnp.all(ok), jnp.min(margin, 0)
+
+
+def _envelopes(
+    env: DualCraneEnv, params: EnvParams, state: EnvState, wanted: chex.Array
+) -> tuple[chex.Array, chex.Array]:
+    """``envelope`` of every option of ``_options`` but the last, (C - 1,) flags and (C - 1, n)
+    margins, from two simulations instead of one an option.
+
+    Every crane braking from here keeps every rule: it is the tail of the envelope accepted at
+    the last step. So of the options' envelopes only what the commands change is checked: each
+    crane's own envelope (its command, then braking) against the site, with both cranes'
+    envelopes against each other; and with two cranes, each crane's envelope against the other
+    braking, a query of the cranes alone. A braking crane's margin is its margin to the other.
+    """
+    cfg = env.guard
+    rules, checked = _stop_zone(env, params)
+    present = _task_fields(state).present
+    cap = env.plan.cap
+    n = state.q.shape[0]
+
+    def mixed(a: EnvState, b: EnvState, k: int) -> EnvState:
+        """Crane k as in ``a``, the other as in ``b``."""
+        mine = (jnp.arange(n) == k)[:, None]
+        return a.replace(
+            q=jnp.where(mine, a.q, b.q), loaded=jnp.where(mine[:, 0], a.loaded, b.loaded)
+        )
+
+    def step(carry: tuple, k: chex.Array) -> tuple:
+        moving, braking = carry
+        moving, _, _ = transition(params, moving, jnp.where(k == 0, wanted, 0.0))
+        braking, _, _ = transition(params, braking, jnp.zeros_like(wanted))
+        clr = env.clearance(checked, moving)
+        site_ok = clr.external_ok | ~present  # (n,)
+        site_margin = jnp.where(clr.exempt | ~present, cap, clr.external - rules[0])
+        both = jnp.min(clr.internal - rules[1], initial=cap)
+        ok = [jnp.all(site_ok) & jnp.all(clr.internal_ok)]
+        margin = [jnp.minimum(site_margin, both)]
+        if n == 2:
+            for k_alone in range(2):
+                internal, internal_ok = env.internal_clearance(
+                    checked, mixed(moving, braking, k_alone)
+                )
+                apart = jnp.min(internal - rules[1], initial=cap)
+                alone = jnp.arange(2) == k_alone
+                ok.append(site_ok[k_alone] & jnp.all(internal_ok))
+                margin.append(jnp.where(alone, jnp.minimum(site_margin, apart), apart))
+        return (moving, braking), (jnp.stack(ok), jnp.stack(margin))
+
+    steps = jnp.arange(cfg.horizon)
+    _, (ok, margin) = jax.lax.scan(step, (state, state), steps)
+    return jnp.all(ok, 0), jnp.min(margin, 0)
+
+
+def _stop_zone(env: ShieldedEnv, params: EnvParams) -> tuple[chex.Array, EnvParams]:
+    """The rules with the stop zone's margin on the 0.6 m and 2 m rules (the corridor's own rule
+    stays), and the parameters that check them."""
+    stop = env.guard.rules.stop_margin_m
+    rules = params.rules.at[0].add(stop).at[1].add(stop)
+    return rules, params.replace(rules=rules)
 
 
 def _slow_down(cfg: ShieldConfig, mem: ShieldMemory) -> chex.Array:

@@ -347,8 +347,7 @@ def capped_clearance(
     """
     n = q.shape[0]
     inside = in_corridors(cranes, q, load_size, corridors, rules[2], rules[3])  # (n, 2)
-    parts = box_components(crane_boxes(cranes, q, load_size, guided_load_yaw(q, inside, corridors)))
-    exists = part_mask(loaded) & present[:, None]
+    parts, exists = _parts(cranes, q, loaded, present, load_size, corridors, inside)
     sector, band = cell(tables, q)
     rows = jnp.arange(n)
 
@@ -429,6 +428,38 @@ def capped_clearance(
         internal=jnp.minimum(internal, plan.internal_cap),
         internal_ok=internal >= rules[1] - ROUNDING,
     )
+
+
+def _parts(
+    cranes: CraneParams,
+    q: chex.Array,
+    loaded: chex.Array,
+    present: chex.Array,
+    load_size: chex.Array,
+    corridors: chex.Array,
+    inside: chex.Array,
+) -> tuple[chex.Array, chex.Array]:
+    """(n, 7, 8) every crane's part components at q, and (n, 7) which of them exist."""
+    boxes = crane_boxes(cranes, q, load_size, guided_load_yaw(q, inside, corridors))
+    return box_components(boxes), part_mask(loaded) & present[:, None]
+
+
+def internal_clearance(
+    plan: SweepPlan,
+    cranes: CraneParams,
+    rules: chex.Array,
+    q: chex.Array,
+    loaded: chex.Array,
+    present: chex.Array,
+    load_size: chex.Array,
+    corridors: chex.Array,
+) -> tuple[chex.Array, chex.Array]:
+    """The cranes' clearance to each other alone, as ``capped_clearance`` gives it (``internal``
+    and ``internal_ok``, (n_pairs,) each), without the site's obstacles."""
+    inside = in_corridors(cranes, q, load_size, corridors, rules[2], rules[3])
+    parts, exists = _parts(cranes, q, loaded, present, load_size, corridors, inside)
+    internal = _internal(parts, exists, plan, q.shape[0])
+    return jnp.minimum(internal, plan.internal_cap), internal >= rules[1] - ROUNDING
 
 
 def _internal(parts: chex.Array, exists: chex.Array, plan: SweepPlan, n: int) -> chex.Array:

@@ -38,7 +38,14 @@ from liftpath.env.types import (
     unpack_task,
 )
 from liftpath.site.model import Site
-from liftpath.sweep import CappedClearance, SweepPlan, capped_clearance, sweep_plan, sweep_tables
+from liftpath.sweep import (
+    CappedClearance,
+    SweepPlan,
+    capped_clearance,
+    internal_clearance,
+    sweep_plan,
+    sweep_tables,
+)
 
 
 @dataclass(frozen=True)
@@ -96,6 +103,21 @@ class DualCraneEnv:
             t.corridors,
             resting,
             t.present & ~state.loaded,
+        )
+
+    def internal_clearance(self, params: EnvParams, state: EnvState) -> tuple:
+        """The cranes' clearance to each other alone: ``clearance``'s ``internal`` and
+        ``internal_ok``, without querying the site's obstacles."""
+        t = _task_fields(state)
+        return internal_clearance(
+            self.plan,
+            params.cranes,
+            params.rules,
+            state.q,
+            state.loaded,
+            t.present,
+            t.load_size,
+            t.corridors,
         )
 
     def observe(self, params: EnvParams, state: EnvState, clr: CappedClearance) -> tuple:
