@@ -74,8 +74,10 @@ def main() -> None:
         "",
         f"Throughput, stage C3, 4,096 environments, random actions: {plain:,.0f} dual-crane "
         f"steps/s without the shield, {guarded_rate:,.0f} with it "
-        f"({guarded_rate / plain:.1%} of the environment's own). The shield predicts "
-        f"{guarded.guard.horizon} control steps of three joint envelopes for every step.",
+        f"({guarded_rate / plain:.1%} of the environment's own). For every step the shield "
+        f"predicts {guarded.guard.horizon} control steps of two simulations (every crane as "
+        "commanded, then braking; every crane braking), with one clearance query of the first "
+        "and two of the cranes alone, each crane's envelope beside the other braking.",
     ]
     print("\n".join(lines[-2:]))
     if not quick:

@@ -14,7 +14,8 @@ start: the cranes stand still where no rule is breached), every shielded state i
 the controller asks for.
 
 Two cranes: the joint envelopes of both commands, of crane 1's with crane 2 braking and of crane
-1 braking with crane 2's are checked together. Where only one crane may move, it moves; where
+1 braking with crane 2's are checked together (``_envelopes``: from two simulations, since
+braking needs no check). Where only one crane may move, it moves; where
 either may but not both, the one with right of way (``rules.shield.priority``) does. When both
 stand held, the other backs off (its command reversed) for ``back_off_steps`` steps.
 
