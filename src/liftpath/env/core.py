@@ -91,34 +91,13 @@ class DualCraneEnv:
         """The capped scene query for a state (modules resting on trucks or set down included)."""
         t = _task_fields(state)
         resting = jnp.where(state.done[:, None], t.module_at_place, t.module_at_pick)
-        return capped_clearance(
-            params.sweep,
-            self.plan,
-            params.cranes,
-            params.rules,
-            state.q,
-            state.loaded,
-            t.present,
-            t.load_size,
-            t.corridors,
-            resting,
-            t.present & ~state.loaded,
-        )
+        scene = _cranes_in(params, state)
+        return capped_clearance(params.sweep, self.plan, *scene, resting, t.present & ~state.loaded)
 
     def internal_clearance(self, params: EnvParams, state: EnvState) -> tuple:
         """The cranes' clearance to each other alone: ``clearance``'s ``internal`` and
         ``internal_ok``, without querying the site's obstacles."""
-        t = _task_fields(state)
-        return internal_clearance(
-            self.plan,
-            params.cranes,
-            params.rules,
-            state.q,
-            state.loaded,
-            t.present,
-            t.load_size,
-            t.corridors,
-        )
+        return internal_clearance(self.plan, *_cranes_in(params, state))
 
     def observe(self, params: EnvParams, state: EnvState, clr: CappedClearance) -> tuple:
         """Observations (n, OBS_SIZE) and target errors (n, 3) of a state."""
@@ -145,6 +124,13 @@ class DualCraneEnv:
             time_left,
         )
         return jnp.where(t.present[:, None], obs, 0.0), error  # absent cranes see nothing
+
+
+def _cranes_in(params: EnvParams, state: EnvState) -> tuple:
+    """What the clearance queries take of the cranes in a state, in their order: the cranes'
+    parameters, the rules, q, loaded, present, load sizes and corridors."""
+    t = _task_fields(state)
+    return (params.cranes, params.rules, state.q, state.loaded, t.present, t.load_size, t.corridors)
 
 
 def _task_fields(state: EnvState) -> TaskPool:
