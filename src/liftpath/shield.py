@@ -153,7 +153,8 @@ def _envelopes(
     the last step. So of the options' envelopes only what the commands change is checked: each
     crane's own envelope (its command, then braking) against the site, with both cranes'
     envelopes against each other; and with two cranes, each crane's envelope against the other
-    braking, a query of the cranes alone. A braking crane's margin is its margin to the other.
+    braking, a query of the cranes alone, with the other's module where it rests while the other
+    brakes. A braking crane's margin is its margin to the other.
     """
     cfg = env.guard
     rules, checked = _stop_zone(env, params)
@@ -180,12 +181,13 @@ def _envelopes(
         margin = [jnp.minimum(site_margin, both)]
         if n == 2:
             for k_alone in range(2):
-                internal, internal_ok = env.internal_clearance(
+                # the other braking: its module may rest where it hangs in ``moving``
+                internal, internal_ok, modules_ok = env.internal_clearance(
                     checked, mixed(moving, braking, k_alone)
                 )
                 apart = jnp.min(internal - rules[1], initial=cap)
                 alone = jnp.arange(2) == k_alone
-                ok.append(site_ok[k_alone] & jnp.all(internal_ok))
+                ok.append(site_ok[k_alone] & jnp.all(internal_ok) & modules_ok[k_alone])
                 margin.append(jnp.where(alone, jnp.minimum(site_margin, apart), apart))
         return (moving, braking), (jnp.stack(ok), jnp.stack(margin))
 

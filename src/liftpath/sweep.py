@@ -453,13 +453,25 @@ def internal_clearance(
     present: chex.Array,
     load_size: chex.Array,
     corridors: chex.Array,
-) -> tuple[chex.Array, chex.Array]:
+    resting: chex.Array,
+    resting_here: chex.Array,
+) -> tuple[chex.Array, chex.Array, chex.Array]:
     """The cranes' clearance to each other alone, as ``capped_clearance`` gives it (``internal``
-    and ``internal_ok``, (n_pairs,) each), without the site's obstacles."""
+    and ``internal_ok``, (n_pairs,) each), without the site's obstacles; and (n,) whether each
+    crane keeps its rule to the modules of the other cranes that rest (``resting`` (n, 7) where
+    ``resting_here``), on their trucks or set down."""
+    n = q.shape[0]
     inside = in_corridors(cranes, q, load_size, corridors, rules[2], rules[3])
     parts, exists = _parts(cranes, q, loaded, present, load_size, corridors, inside)
-    internal = _internal(parts, exists, plan, q.shape[0])
-    return jnp.minimum(internal, plan.internal_cap), internal >= rules[1] - ROUNDING
+    internal = _internal(parts, exists, plan, n)
+    near = list(HANGING_PARTS) + (list(UPPER_PARTS) if plan.upper_meets_modules else [])
+    d = _dist(parts[:, jnp.array(near), None], box_components(resting)[None, None])
+    others = resting_here[None, :] & ~jnp.eye(n, dtype=bool)  # (n, n): crane i, module j
+    d = jnp.where(exists[:, jnp.array(near), None] & others[:, None, :], d, FAR)
+    exempt = jnp.any(inside, -1) & loaded  # the load inside its corridor keeps that rule
+    required = jnp.where((jnp.array(near) == LOAD)[None] & exempt[:, None], rules[4], rules[0])
+    modules_ok = jnp.all(jnp.min(d, -1) >= required - ROUNDING, -1)
+    return jnp.minimum(internal, plan.internal_cap), internal >= rules[1] - ROUNDING, modules_ok
 
 
 def _internal(parts: chex.Array, exists: chex.Array, plan: SweepPlan, n: int) -> chex.Array:

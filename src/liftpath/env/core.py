@@ -89,15 +89,14 @@ class DualCraneEnv:
 
     def clearance(self, params: EnvParams, state: EnvState) -> CappedClearance:
         """The capped scene query for a state (modules resting on trucks or set down included)."""
-        t = _task_fields(state)
-        resting = jnp.where(state.done[:, None], t.module_at_place, t.module_at_pick)
         scene = _cranes_in(params, state)
-        return capped_clearance(params.sweep, self.plan, *scene, resting, t.present & ~state.loaded)
+        return capped_clearance(params.sweep, self.plan, *scene, *_resting(state))
 
     def internal_clearance(self, params: EnvParams, state: EnvState) -> tuple:
         """The cranes' clearance to each other alone: ``clearance``'s ``internal`` and
-        ``internal_ok``, without querying the site's obstacles."""
-        return internal_clearance(self.plan, *_cranes_in(params, state))
+        ``internal_ok``, and (n,) whether each crane keeps its rule to the other cranes'
+        resting modules, without querying the site's obstacles."""
+        return internal_clearance(self.plan, *_cranes_in(params, state), *_resting(state))
 
     def observe(self, params: EnvParams, state: EnvState, clr: CappedClearance) -> tuple:
         """Observations (n, OBS_SIZE) and target errors (n, 3) of a state."""
@@ -131,6 +130,14 @@ def _cranes_in(params: EnvParams, state: EnvState) -> tuple:
     parameters, the rules, q, loaded, present, load sizes and corridors."""
     t = _task_fields(state)
     return (params.cranes, params.rules, state.q, state.loaded, t.present, t.load_size, t.corridors)
+
+
+def _resting(state: EnvState) -> tuple[chex.Array, chex.Array]:
+    """(n, 7) each crane's module where it rests, on its truck or set down, and (n,) whether it
+    rests there (not on the hook)."""
+    t = _task_fields(state)
+    resting = jnp.where(state.done[:, None], t.module_at_place, t.module_at_pick)
+    return resting, t.present & ~state.loaded
 
 
 def _task_fields(state: EnvState) -> TaskPool:
