@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from conftest import run_cli
-from liftpath.env.core import _initial_state, make
+from liftpath.env.core import _initial_state, _task_fields, make
 from liftpath.env.types import ShieldMemory
 from liftpath.learn.evaluate import random_policy, run_episodes, summarise
 from liftpath.shield import (
@@ -152,6 +152,19 @@ def test_two_simulations_judge_every_option_as_its_own_whole_envelope_does(guard
     np.testing.assert_array_equal(fast, whole)
     assert (~whole[:, 0]).mean() > 0.01  # the commands together are sometimes refused,
     assert (~whole[:, 1:]).any(axis=0).all()  # and each crane's alone sometimes
+
+
+def test_the_cranes_alone_are_checked_against_the_other_cranes_resting_module(guarded):
+    _, senv, params = guarded
+    s = _initial_state(params, jnp.int32(0))
+    module = np.asarray(_task_fields(s).module_at_pick)[1]  # on TowerCrane2's truck
+    offset = module[:2] - np.asarray(params.cranes.base)[0]
+    depth = float(params.cranes.jib_z[0]) - float(module[2])  # TowerCrane1's hook in it
+    q = s.q.at[0].set(jnp.array([np.arctan2(offset[1], offset[0]), np.hypot(*offset), depth]))
+    through = s.replace(q=q)
+    assert not bool(senv.internal_clearance(params, through)[2][0])
+    lifted = through.replace(loaded=jnp.array([False, True]))  # on TowerCrane2's hook instead
+    assert bool(senv.internal_clearance(params, lifted)[2][0])
 
 
 def test_random_commands_collide_without_the_shield_and_never_with_it(guarded):
