@@ -41,6 +41,8 @@ def test_astar_plans_the_case_study_lift_and_every_rule_holds(site, astar_single
     _check_events(site, result.plan)
     c = m["cranes"]["TC1"]
     assert c["time_ratio"] >= 1.0  # never faster than the time-optimal lower bound
+    assert c["corridor_ratio"] >= 1.0  # nor than the bound that counts its corridors
+    assert c["corridor_bound_s"] > c["lower_bound_s"]
     assert m["lifts"]["9578"]["min_travel_clearance_m"] >= site.rules.min_clearance_m
 
 

@@ -6,6 +6,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from liftpath.plan.timing import (
+    axis_time_between,
+    corridor_bound_time,
     lower_bound_time,
     move_time,
     sync_time,
@@ -69,6 +71,43 @@ def test_a_timed_path_keeps_every_axis_within_its_limits_and_on_its_segments(sit
             traj.times[i + 1] - traj.times[i]
             >= move_time(crane, traj.waypoints[i], traj.waypoints[i + 1]) - 1e-9
         )
+
+
+def test_an_axis_entering_or_leaving_at_speed_saves_its_acceleration():
+    v, a = 1.0, 0.5
+    assert axis_time_between(10.0, 0.0, 0.0, v, a) == pytest.approx(trapezoid_time(10.0, v, a))
+    assert axis_time_between(0.5, 0.0, 0.0, v, a) == pytest.approx(trapezoid_time(0.5, v, a))
+    assert axis_time_between(10.0, v, v, v, a) == pytest.approx(10.0)  # at top speed throughout
+    assert axis_time_between(10.0, v, 0.0, v, a) == pytest.approx(10.0 + v / (2 * a))
+    assert axis_time_between(10.0, 0.0, v, v, a) == axis_time_between(10.0, v, 0.0, v, a)
+    # too short to reach the speed it may leave at: it accelerates all the way
+    assert axis_time_between(0.25, 0.0, v, v, a) == pytest.approx(math.sqrt(2 * 0.25 / a))
+
+
+@settings(max_examples=50)
+@given(st.floats(0.0, 30.0), st.floats(0.0, 1.0), st.floats(0.0, 1.0), st.floats(0.0, 1.0))
+def test_an_axis_is_never_faster_than_its_top_speed_nor_slower_than_from_rest(d, u_in, u_out, s):
+    v, a = 1.0, 0.3
+    t = axis_time_between(d, u_in, u_out, v, a)
+    assert d / v - 1e-9 <= t <= trapezoid_time(d, v, a) + 1e-9
+    assert axis_time_between(d, s * u_in, u_out, v, a) >= t - 1e-9  # slower in, never sooner
+
+
+@settings(max_examples=40)
+@given(st.lists(st.floats(-1, 1), min_size=9, max_size=9))
+def test_the_corridor_bound_counts_the_corridors_on_top_of_the_lower_bound(site, x):
+    crane = site.crane("TC2")
+    start, pick, place = (
+        np.array([3 * x[i], 25 + 20 * x[i + 1], 21.5 + 13.5 * x[i + 2]]) for i in (0, 3, 6)
+    )
+    bound = lower_bound_time(crane, start, pick, place)
+    assert corridor_bound_time(crane, start, pick, place, 0.0, 0.0) == pytest.approx(bound)
+    tall = corridor_bound_time(crane, start, pick, place, 4.0, 0.0)
+    wide = corridor_bound_time(crane, start, pick, place, 4.0, 0.5)
+    assert tall >= wide >= bound - 1e-9
+    assert (
+        tall >= 3 * axis_time_between(4.0, 1.0, 0.0, 1.0, 0.3) - 1e-9
+    )  # three approaches, 4 m each
 
 
 def test_a_wait_holds_the_crane_still(site):

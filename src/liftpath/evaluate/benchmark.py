@@ -9,8 +9,10 @@ within it counts as a failure, and so does a plan whose clearance timeline break
 
 Columns (means over the successful tasks): success rate; planning time (median, 95th percentile,
 all tasks); lift time (per crane, start to release), its ratio to the time-optimal lower bound
-(``lower_bound_time``, which ignores obstacles and corridors) and to the best known time of the
-same lift (the least any method of the run found); hook path length; energy; least external and
+(``lower_bound_time``, which ignores obstacles and corridors), the median ratio to the corridor
+bound (``corridor_bound_time``: the same with the vertical approaches through the corridors, still
+no obstacles) and the ratio to the best known time of the same lift (the least any method of the
+run found); hook path length; energy; least external and
 internal clearance from the clearance engine's timeline; smoothness (mean change of the commands
 per second).
 """
@@ -100,6 +102,7 @@ def summarise(row: Row, best: dict[str, dict] | None = None) -> dict:
         "lift_time_s": mean([c["lift_time_s"] for c in per_crane]),
         "time_ratio": mean([c.get("time_ratio") for c in per_crane]),
         "time_ratio_median": median([c.get("time_ratio") for c in per_crane]),
+        "corridor_ratio_median": median([c.get("corridor_ratio") for c in per_crane]),
         "best_known_ratio": mean(
             [
                 c["lift_time_s"] / best[c["module"]]["lift_time_s"]
@@ -134,6 +137,7 @@ COLUMNS = [
     ("lift time s", "lift_time_s", "{:.1f}"),
     ("ratio to lower bound", "time_ratio", "{:.2f}"),
     ("median ratio", "time_ratio_median", "{:.2f}"),
+    ("median ratio to corridor bound", "corridor_ratio_median", "{:.2f}"),
     ("ratio to best known", "best_known_ratio", "{:.2f}"),
     ("hook path m", "path_length_m", "{:.1f}"),
     ("energy MJ", "energy_MJ", "{:.2f}"),

@@ -1,9 +1,10 @@
 """Metrics of a lift plan, the same for every method (planners, RL policies, the scripted operator).
 
-Per crane: lift time (first stamp to release) and its ratio to the time-optimal lower bound
-(``plan.timing.lower_bound_time``), hook path length, energy, smoothness; for the plan: duration,
-the least external and internal clearances from the clearance engine's timeline and whether every
-rule holds at every stamp.
+Per crane: lift time (first stamp to release) and its ratios to the time-optimal lower bound
+(``plan.timing.lower_bound_time``) and to the bound that also counts the vertical approaches
+through the corridors (``plan.timing.corridor_bound_time``), hook path length, energy,
+smoothness; for the plan: duration, the least external and internal clearances from the
+clearance engine's timeline and whether every rule holds at every stamp.
 
 Energy [MJ] = work to raise hook and load (m g per metre raised) + the kinetic energy given to
 them each time the hook speeds up (½ m Δ|v|² summed over increases); m = module + 1 t of hook
@@ -18,19 +19,27 @@ import numpy as np
 
 from liftpath.crane.kinematics import forward_kinematics, hook_point_for, inverse_kinematics
 from liftpath.liftplan import ClearanceTimeline, LiftPlan
-from liftpath.plan.timing import lower_bound_time
+from liftpath.plan.timing import corridor_bound_time, lower_bound_time
 from liftpath.site.model import Site
 
 G = 9.81
 HOOK_MASS = 1000.0
 
 
-def lift_lower_bound(site: Site, crane_id: str, module_id: str, q_start: np.ndarray) -> float:
-    """The lift's time-optimal lower bound [s] from q_start (pick leg then place leg)."""
+def lift_bounds(
+    site: Site, crane_id: str, module_id: str, q_start: np.ndarray
+) -> tuple[float, float]:
+    """The lift's time-optimal lower bound [s] from q_start (pick leg then place leg) and its
+    corridor bound (the same with the vertical approaches through the corridors)."""
     crane, m = site.crane(crane_id), site.module(module_id)
     pick = inverse_kinematics(crane, hook_point_for(crane, m, m.pick))
     place = inverse_kinematics(crane, hook_point_for(crane, m, m.place))
-    return lower_bound_time(crane, np.asarray(q_start, float), pick, place)
+    start = np.asarray(q_start, float)
+    rules = site.rules
+    corridor = corridor_bound_time(
+        crane, start, pick, place, rules.corridor_height_m, rules.corridor_radius_m
+    )
+    return lower_bound_time(crane, start, pick, place), corridor
 
 
 def plan_metrics(site: Site, plan: LiftPlan, timeline: ClearanceTimeline | None) -> dict:
@@ -65,9 +74,11 @@ def plan_metrics(site: Site, plan: LiftPlan, timeline: ClearanceTimeline | None)
             "completed": bool(release),
         }
         if track.module:
-            bound = lift_lower_bound(site, track.crane, track.module, track.q[0])
+            bound, corridor = lift_bounds(site, track.crane, track.module, track.q[0])
             entry["lower_bound_s"] = bound
             entry["time_ratio"] = lift_time / bound if release else None
+            entry["corridor_bound_s"] = corridor
+            entry["corridor_ratio"] = lift_time / corridor if release else None
         cranes[track.crane] = entry
     out: dict = {"duration_s": plan.duration, "cranes": cranes}
     if timeline is not None:

@@ -80,6 +80,76 @@ def lower_bound_time(
     return move_time(crane, q_start, q_pick) + move_time(crane, q_pick, q_place)
 
 
+def axis_time_between(
+    distance: float, u_in: float, u_out: float, v_max: float, a_max: float
+) -> float:
+    """Least time [s] for one axis to move ``distance`` when it may enter the move at up to
+    ``u_in`` and leave it at up to ``u_out`` (0: from or to rest), within v_max and a_max."""
+    d = abs(float(distance))
+    if d == 0.0:
+        return 0.0
+    # what one acceleration over the whole distance reaches caps the other end's speed
+    u_out = min(u_out, math.sqrt(u_in * u_in + 2.0 * a_max * d))
+    u_in = min(u_in, math.sqrt(u_out * u_out + 2.0 * a_max * d))
+    peak = math.sqrt(a_max * d + 0.5 * (u_in * u_in + u_out * u_out))
+    if peak <= v_max:  # speed up to the peak, then slow down: top speed never reached
+        return (2.0 * peak - u_in - u_out) / a_max
+    return d / v_max + ((v_max - u_in) ** 2 + (v_max - u_out) ** 2) / (2.0 * a_max * v_max)
+
+
+def corridor_bound_time(
+    crane: Crane,
+    q_start: np.ndarray,
+    q_pick: np.ndarray,
+    q_place: np.ndarray,
+    corridor_height: float,
+    corridor_radius: float,
+) -> float:
+    """A lower bound of a lift [s] that counts its vertical approaches, no obstacles.
+
+    Every liftpath lift meets the module through its corridors: the empty hook comes down the
+    last ``corridor_height`` [m] onto the module, the module rises that far off the pick point
+    and comes down that far onto its place, each time drifting at most ``corridor_radius`` [m]
+    sideways. So on each half of the lift (start to pick, pick to place) the slew and the
+    trolley make their moves, less the drift each corridor allows, outside the time the hoist
+    needs to cover the corridors, and the hoist makes its whole move; each half is as long as
+    the slower of the two, every axis at its limits. It is never below ``lower_bound_time``,
+    and a lift faster than it has left a corridor sideways.
+
+    >>> corridor_bound_time(site.crane("TC1"), start, pick, place, 4.0, 0.5)
+    """
+    v_max, a_max = np.asarray(crane.max_speed, float), np.asarray(crane.max_accel, float)
+    q_start, q_pick, q_place = (np.asarray(q, float) for q in (q_start, q_pick, q_place))
+
+    def corridor(q: np.ndarray) -> tuple[float, np.ndarray]:
+        """The hoist's least time in the corridor at q, and how far the slew [rad] and the
+        trolley [m] may drift there."""
+        rise = min(corridor_height, float(q[2]) - crane.hook_range[0])
+        drift = np.array([corridor_radius / max(float(q[1]), corridor_radius), corridor_radius])
+        return axis_time_between(rise, v_max[2], 0.0, v_max[2], a_max[2]), drift
+
+    def half(q_from: np.ndarray, q_to: np.ndarray, ends: tuple) -> float:
+        d = np.abs(steps(q_from, q_to))
+        (t_in, drift_in), (t_out, drift_out) = ends
+        # the fastest the slew and the trolley can be at a corridor's edge, having drifted there
+        u_in, u_out = (
+            np.minimum(v_max[:2], np.sqrt(2 * a_max[:2] * x)) for x in (drift_in, drift_out)
+        )
+        outside = max(
+            axis_time_between(
+                max(0.0, d[i] - drift_in[i] - drift_out[i]), u_in[i], u_out[i], v_max[i], a_max[i]
+            )
+            for i in range(2)
+        )
+        return max(trapezoid_time(d[2], v_max[2], a_max[2]), t_in + t_out + outside)
+
+    at_pick = corridor(q_pick)
+    no_corridor = (0.0, np.zeros(2))
+    return half(q_start, q_pick, (no_corridor, at_pick)) + half(
+        q_pick, q_place, (at_pick, corridor(q_place))
+    )
+
+
 def sync_limits(delta: np.ndarray, v_max: np.ndarray, a_max: np.ndarray) -> tuple[float, float]:
     """Speed and acceleration limits [1/s, 1/s²] of the path parameter s in [0, 1] of a straight
     move q = q_a + s Δ: the tightest axis sets each (every axis stays within its own limits)."""
