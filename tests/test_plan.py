@@ -55,6 +55,17 @@ def test_the_plan_file_round_trips(tmp_path, astar_single):
     assert np.allclose(back.cranes[0].q, astar_single.plan.cranes[0].q)
 
 
+def test_a_sampling_plan_repeats_with_its_seed(site):
+    def plan(seed: int) -> np.ndarray:
+        result = run_method(site, ("30330",), "rrtconnect", PlanConfig(budget_s=5, seed=seed), {})
+        assert result.ok, result.reason
+        return result.plan.cranes[1].q
+
+    first = plan(0)
+    assert np.array_equal(plan(0), first)  # OMPL draws the same samples
+    assert not np.array_equal(plan(1), first)
+
+
 @pytest.mark.parametrize("method", ["rrtconnect", "ga"])
 def test_sampling_planners_plan_safely_or_say_they_failed(site, method):
     result = run_method(site, ("30330",), method, PlanConfig(budget_s=5), {})

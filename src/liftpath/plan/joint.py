@@ -30,7 +30,7 @@ from liftpath.plan.certificate import (
 )
 from liftpath.plan.coordinate import Outcome, _timed_samples, to_lift_plan, verify, warm_up
 from liftpath.plan.lift import LiftResult, PlanConfig, hook_length, lift_points
-from liftpath.plan.rrt import trolley_hook_space
+from liftpath.plan.rrt import seeded_ompl, trolley_hook_space
 from liftpath.plan.smooth import CraneView, blended, half_segment, time_optimal
 from liftpath.plan.timing import (
     Chain,
@@ -52,6 +52,8 @@ class JointProblem:
     radius: np.ndarray  # (2,)
     deadline: float
     delta: float
+    seed: int = 0
+    """seed of RRT-Connect's random numbers"""
 
     def margins(self, q: np.ndarray) -> np.ndarray:
         """(B,) least margin at joint configurations q (B, 2, 3)."""
@@ -92,11 +94,7 @@ class JointProblem:
 
 
 def _rrt_connect(problem: JointProblem, a: np.ndarray, b: np.ndarray) -> np.ndarray | None:
-    from ompl import base as ob
-    from ompl import geometric as og
-    from ompl import util as ou
-
-    ou.setLogLevel(ou.LOG_NONE)
+    ob, og, _ = seeded_ompl(problem.seed)
     space = ob.CompoundStateSpace()
     cranes = [problem.checker.scene.site.cranes[k] for k in problem.idx]
     for crane in cranes:
@@ -336,6 +334,7 @@ def plan_joint(site: Site, modules: tuple[str, ...], config: PlanConfig) -> Outc
             radius,
             time.perf_counter() + share * left,
             2 * config.delta_m,
+            config.seed + len(legs),
         )
         if problem.margins(np.stack([a, b])).min() < 0:
             return fail("a joint leg starts or ends in breach of a rule")

@@ -21,18 +21,21 @@ RANGE_S = 10.0
 """longest edge the planners grow, in the space's distance (seconds of travel at top speed)"""
 
 
-def _ompl() -> tuple[object, object, object]:
+def seeded_ompl(seed: int) -> tuple[object, object, object]:
+    """OMPL's modules, its random numbers seeded with ``seed``: every planner and sampler made
+    after this draws from that seed's sequence, so a plan repeats with its seed."""
     from ompl import base as ob
     from ompl import geometric as og
     from ompl import util as ou
 
-    ou.setLogLevel(ou.LOG_NONE)
+    ou.setLogLevel(ou.LOG_NONE)  # reseeding after the first draw logs an error, harmlessly
+    ou.RNG.setSeed(seed % (2**31 - 1) + 1)  # OMPL ignores the seed 0
     return ob, og, ou
 
 
 def plan_rrt(problem: LegProblem) -> np.ndarray | None:
     """A path (k, 3) from problem.q_from to problem.q_to with ``config.rrt_planner``."""
-    ob, og, _ = _ompl()
+    ob, og, _ = seeded_ompl(problem.config.seed)
     name = problem.config.rrt_planner
     if name not in PLANNERS:
         raise ValueError(f"rrt_planner: {name!r} is not one of {', '.join(PLANNERS)}")
