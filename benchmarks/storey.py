@@ -21,8 +21,8 @@ from pathlib import Path
 from record import record
 
 
-def _median_ratio(m: dict) -> float:
-    ratios = [(x["release_s"] - x["start_s"]) / x["lower_bound_s"] for x in m["sequence"]]
+def _median_ratio(m: dict, bound: str = "lower_bound_s") -> float:
+    ratios = [(x["release_s"] - x["start_s"]) / x[bound] for x in m["sequence"]]
     return sorted(ratios)[len(ratios) // 2]
 
 
@@ -51,11 +51,11 @@ def main() -> None:
         f"Case study, storey 7: {m['modules']} modules, `--method {a.method}`, budget "
         f"{a.budget:g} s a lift (a ceiling), seed 0.",
         "",
-        "| crane | lifts | busy s | waiting s | idle s | lower bound s |",
-        "|---|---:|---:|---:|---:|---:|",
+        "| crane | lifts | busy s | waiting s | idle s | lower bound s | corridor bound s |",
+        "|---|---:|---:|---:|---:|---:|---:|",
         *(
             f"| {crane} | {c['lifts']} | {c['busy_s']:.1f} | {c['waiting_s']:.1f} "
-            f"| {c['idle_s']:.1f} | {c['lower_bound_s']:.1f} |"
+            f"| {c['idle_s']:.1f} | {c['lower_bound_s']:.1f} | {c['corridor_bound_s']:.1f} |"
             for crane, c in m["cranes"].items()
         ),
         "",
@@ -74,8 +74,13 @@ def main() -> None:
         "and sinks into the storey, where a module must in fact rise vertically out of its "
         "corridor, clear the storey's set modules and the building's edge before it slews over "
         "them, and come down vertically beside its neighbours; and it lets TC1 slew the short "
-        "way over the core, which its loads go round. The makespan target of 1.3x that bound "
-        "is not met; waits for the other crane are "
+        "way over the core, which its loads go round. The corridor bound "
+        "(`timing.corridor_bound_time`) counts each cycle's four vertical approaches (the empty "
+        "hook out of the last set-down and down onto the module, the module off the truck and "
+        "into its place), still with no obstacles: the makespan is "
+        f"{m['makespan_corridor_ratio']:.2f}x its {m['makespan_corridor_bound_s']:.1f} s, each "
+        f"lift {_median_ratio(m, 'corridor_bound_s'):.2f}x its own (the median). The makespan "
+        "target of 1.3x the lower bound is not met; waits for the other crane are "
         f"{_waiting_share(m):.0%} of the cranes' time.",
     ]
     print("\n".join(lines))

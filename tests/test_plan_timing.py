@@ -105,6 +105,8 @@ def test_the_corridor_bound_counts_the_corridors_on_top_of_the_lower_bound(site,
     tall = corridor_bound_time(crane, start, pick, place, 4.0, 0.0)
     wide = corridor_bound_time(crane, start, pick, place, 4.0, 0.5)
     assert tall >= wide >= bound - 1e-9
+    out_of_a_corridor = corridor_bound_time(crane, start, pick, place, 4.0, 0.0, True)
+    assert out_of_a_corridor >= tall
     assert (
         tall >= 3 * axis_time_between(4.0, 1.0, 0.0, 1.0, 0.3) - 1e-9
     )  # three approaches, 4 m each

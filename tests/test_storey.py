@@ -41,7 +41,9 @@ def test_the_storey_sets_every_module_in_its_order_and_keeps_both_rules(storey):
         assert np.all(np.diff(times) > 0)
     m = plan.metrics
     assert m["modules"] == 4 and m["violations"] == 0
-    assert m["makespan_s"] >= m["makespan_lower_bound_s"] > 0
+    assert m["makespan_s"] >= m["makespan_corridor_bound_s"] > m["makespan_lower_bound_s"] > 0
+    for lift in m["sequence"]:  # never faster than its vertical approaches allow
+        assert lift["release_s"] - lift["start_s"] >= lift["corridor_bound_s"] > 0
     timeline = plan_clearance(site, plan)
     assert timeline.external_ok.all() and timeline.internal_ok.all()
     assert timeline.internal.min() >= site.rules.min_crane_separation_m

@@ -224,7 +224,9 @@ def plan_storey_command(
     typer.echo(
         f"wrote {output}: {method} planned storey {storey}, {m['modules']} modules, in "
         f"{m['planning_time_s']:.1f} s; makespan {m['makespan_s']:.1f} s, "
-        f"{m['makespan_ratio']:.2f}x its lower bound {m['makespan_lower_bound_s']:.1f} s; "
+        f"{m['makespan_ratio']:.2f}x its lower bound {m['makespan_lower_bound_s']:.1f} s "
+        f"({m['makespan_corridor_ratio']:.2f}x the corridor bound "
+        f"{m['makespan_corridor_bound_s']:.1f} s); "
         f"least clearances {m['min_external_clearance_m']:.2f} m (set-downs included) and "
         f"{m['min_internal_clearance_m']:.2f} m between the cranes; {m['violations']} violations"
     )

@@ -40,7 +40,13 @@ from liftpath.liftplan import CraneTrack, Event, LiftPlan, plan_clearance
 from liftpath.plan.certificate import Checker, certify_path, certify_timed
 from liftpath.plan.coordinate import shortest_wait, timed_checker, warm_up
 from liftpath.plan.lift import LegPlanner, LiftResult, PlanConfig, lift_points, plan_lift
-from liftpath.plan.timing import Chain, Trajectory, lower_bound_time, time_path
+from liftpath.plan.timing import (
+    Chain,
+    Trajectory,
+    corridor_bound_time,
+    lower_bound_time,
+    time_path,
+)
 from liftpath.scene import lift_scene, module_obstacle
 from liftpath.site.model import Module, Obstacle, Site
 
@@ -64,6 +70,8 @@ class StoreyLift:
     start: float
     """when its crane set off (after waiting for the other crane)"""
     lower_bound_s: float
+    corridor_bound_s: float
+    """the lower bound with the lift's vertical approaches (``timing.corridor_bound_time``)"""
 
     @property
     def wait(self) -> float:
@@ -93,6 +101,7 @@ class StoreyLift:
             "pick_s": self.pick,
             "release_s": self.release,
             "lower_bound_s": self.lower_bound_s,
+            "corridor_bound_s": self.corridor_bound_s,
             "planning_time_s": r.planning_time_s,
         }
 
@@ -327,7 +336,17 @@ def _plan_next(
         result = _after(rise, result)
     pts = lift_points(site, c, module)
     bound = lower_bound_time(c, crane.pose, pts.q_pick, pts.q_place)
-    lift = StoreyLift(result, len(crane.lifts), crane.free_at, crane.free_at, bound)
+    rules = site.rules
+    corridor = corridor_bound_time(
+        c,
+        crane.pose,
+        pts.q_pick,
+        pts.q_place,
+        rules.corridor_height_m,
+        rules.corridor_radius_m,
+        from_corridor=rise is not None,
+    )
+    lift = StoreyLift(result, len(crane.lifts), crane.free_at, crane.free_at, bound, corridor)
     if other is None:
         return lift, ""
     t_timing = time.perf_counter()
@@ -455,7 +474,8 @@ def storey_plan(
 
 
 def storey_metrics(site: Site, work: list[CraneWork], storey: int) -> dict:
-    """Makespan, its lower bound, and each crane's busy, waiting and idle time [s]."""
+    """Makespan, its lower bound and corridor bound, and each crane's busy, waiting and idle
+    time [s]."""
     makespan = max((w.free_at for w in work), default=0.0)
     cranes = {}
     for w in work:
@@ -467,8 +487,10 @@ def storey_metrics(site: Site, work: list[CraneWork], storey: int) -> dict:
             "waiting_s": waiting,
             "idle_s": max(0.0, makespan - busy - waiting),
             "lower_bound_s": sum(x.lower_bound_s for x in w.lifts),
+            "corridor_bound_s": sum(x.corridor_bound_s for x in w.lifts),
         }
     bound = max((c["lower_bound_s"] for c in cranes.values()), default=0.0)
+    corridor = max((c["corridor_bound_s"] for c in cranes.values()), default=0.0)
     lifts = sorted((x for w in work for x in w.lifts), key=lambda x: x.start)
     return {
         "storey": storey,
@@ -476,6 +498,8 @@ def storey_metrics(site: Site, work: list[CraneWork], storey: int) -> dict:
         "makespan_s": makespan,
         "makespan_lower_bound_s": bound,
         "makespan_ratio": makespan / bound if bound > 0 else None,
+        "makespan_corridor_bound_s": corridor,
+        "makespan_corridor_ratio": makespan / corridor if corridor > 0 else None,
         "cranes": cranes,
         "sequence": [x.summary() for x in lifts],
     }

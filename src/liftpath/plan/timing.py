@@ -104,17 +104,20 @@ def corridor_bound_time(
     q_place: np.ndarray,
     corridor_height: float,
     corridor_radius: float,
+    from_corridor: bool = False,
 ) -> float:
     """A lower bound of a lift [s] that counts its vertical approaches, no obstacles.
 
     Every liftpath lift meets the module through its corridors: the empty hook comes down the
     last ``corridor_height`` [m] onto the module, the module rises that far off the pick point
     and comes down that far onto its place, each time drifting at most ``corridor_radius`` [m]
-    sideways. So on each half of the lift (start to pick, pick to place) the slew and the
-    trolley make their moves, less the drift each corridor allows, outside the time the hoist
-    needs to cover the corridors, and the hoist makes its whole move; each half is as long as
-    the slower of the two, every axis at its limits. It is never below ``lower_bound_time``,
-    and a lift faster than it has left a corridor sideways.
+    sideways; ``from_corridor``: the empty hook also rises that far out of the corridor it
+    starts in (a storey's crane at its last set-down). So on each half of the lift (start to
+    pick, pick to place) the slew and the trolley make their moves, less the drift each
+    corridor allows, outside the time the hoist needs to cover the corridors, and the hoist
+    makes its whole move; each half is as long as the slower of the two, every axis at its
+    limits. It is never below ``lower_bound_time``, and a lift faster than it has left a
+    corridor sideways.
 
     >>> corridor_bound_time(site.crane("TC1"), start, pick, place, 4.0, 0.5)
     """
@@ -143,9 +146,9 @@ def corridor_bound_time(
         )
         return max(trapezoid_time(d[2], v_max[2], a_max[2]), t_in + t_out + outside)
 
+    at_start = corridor(q_start) if from_corridor else (0.0, np.zeros(2))
     at_pick = corridor(q_pick)
-    no_corridor = (0.0, np.zeros(2))
-    return half(q_start, q_pick, (no_corridor, at_pick)) + half(
+    return half(q_start, q_pick, (at_start, at_pick)) + half(
         q_pick, q_place, (at_pick, corridor(q_place))
     )
 
