@@ -148,8 +148,9 @@ def corridor_bound_time(
 
     at_start = corridor(q_start) if from_corridor else (0.0, np.zeros(2))
     at_pick = corridor(q_pick)
-    return half(q_start, q_pick, (at_start, at_pick)) + half(
-        q_pick, q_place, (at_pick, corridor(q_place))
+    return float(
+        half(q_start, q_pick, (at_start, at_pick))
+        + half(q_pick, q_place, (at_pick, corridor(q_place)))
     )
 
 
