@@ -22,7 +22,7 @@ from liftpath.learn.plots import learning_curve
 from liftpath.learn.ppo import PPO, PPOConfig
 from liftpath.learn.runner import Curriculum
 from liftpath.learn.tensorboard import SummaryWriter, read_scalars
-from liftpath.plan.timing import axis_time, lower_bound_time
+from liftpath.plan.timing import axis_time, corridor_bound_time, lower_bound_time
 
 TINY = PPOConfig(
     num_envs=16,
@@ -371,7 +371,8 @@ def test_evaluation_of_the_scripted_operator_matches_a_hand_computation(site):
     episodes = run_episodes(env, params, scripted_policy, params, 2)
     result = summarise(params, episodes)
     step = jax.jit(env.step_no_reset)
-    times, ratios, least, outside, slewed, lifting = [], [], np.inf, np.inf, [], []
+    times, ratios, corridor_ratios, lifting, slewed = [], [], [], [], []
+    least, outside = np.inf, np.inf
     for task in range(2):
         state = lenv.core._initial_state(params, task)
         k = int(np.flatnonzero(np.asarray(params.tasks.active[task]))[0])
@@ -391,12 +392,20 @@ def test_evaluation_of_the_scripted_operator_matches_a_hand_computation(site):
         t = float(state.t) * params.dt
         crane = site.cranes[k]
         q = [np.asarray(x[task, k]) for x in (params.tasks.start_q, params.tasks.pick_q)]
-        bound = lower_bound_time(crane, q[0], q[1], np.asarray(params.tasks.place_q[task, k]))
+        place = np.asarray(params.tasks.place_q[task, k])
+        bound = lower_bound_time(crane, q[0], q[1], place)
+        rules = site.rules
+        corridor = corridor_bound_time(
+            crane, q[0], q[1], place, rules.corridor_height_m, rules.corridor_radius_m
+        )
         times.append(t)
         ratios.append(t / bound)
+        corridor_ratios.append(t / corridor)
     assert result["success_rate"] == 1.0 and result["collision_rate"] == 0.0
     assert result["mean_lift_time_s"] == pytest.approx(np.mean(times))
     assert result["lift_time_ratio"] == pytest.approx(np.mean(ratios), rel=1e-5)
+    assert result["corridor_time_ratio"] == pytest.approx(np.mean(corridor_ratios), rel=1e-5)
+    assert 1.0 <= result["corridor_time_ratio"] < result["lift_time_ratio"]
     np.testing.assert_allclose(episodes["loaded_slew"][[0, 1], lifting], slewed, rtol=1e-5)
     assert min(slewed) > 0.1 and result["long_way_rate"] == np.mean(np.array(slewed) > np.pi)
     assert result["success_by_crane"] == [1.0, 1.0]  # one case-study lift each

@@ -15,6 +15,8 @@ noise. Reported over all episodes:
   successful episodes (one lift per moving crane);
 - ``lift_time_ratio``: mean over those lifts of lift time / ``lower_bound_time`` (each axis at its
   limits, no obstacles; see ``liftpath.plan.timing``);
+- ``corridor_time_ratio``: the same against ``corridor_bound_time`` (the lift's three vertical
+  approaches through the environment's corridors counted too);
 - ``long_way_rate``: the fraction of those lifts whose loaded slew turned through more than half a
   turn, where the short way round is never longer: the module went the long way round (or
   swung to and fro as far). A parked crane (C2) can make it the only way; elsewhere it is time
@@ -29,6 +31,7 @@ noise. Reported over all episodes:
 from __future__ import annotations
 
 from collections.abc import Callable
+from types import SimpleNamespace
 
 import chex
 import jax
@@ -38,7 +41,7 @@ import numpy as np
 from liftpath.crane.kinematics import wrap_angle
 from liftpath.env.core import DualCraneEnv, _initial_state
 from liftpath.env.types import EnvParams, EnvState, unpack_task
-from liftpath.plan.timing import lower_bound_time
+from liftpath.plan.timing import corridor_bound_time, lower_bound_time
 
 Policy = Callable[[object, chex.Array, EnvState], chex.Array]
 """(policy parameters, obs (B, n, OBS_SIZE), state (B, ...)) -> actions (B, n, 3)"""
@@ -147,13 +150,21 @@ def summarise(params: EnvParams, episodes: dict[str, np.ndarray]) -> dict[str, f
     active = np.asarray(t.active)[episodes["task"]]  # (E, n)
     start, pick, place = (np.asarray(x)[episodes["task"]] for x in (t.start_q, t.pick_q, t.place_q))
     v_max, a_max = np.asarray(params.cranes.v_max), np.asarray(params.cranes.a_max)
-    times, ratios, long_way = [], [], []
+    hook = np.stack(
+        [np.asarray(params.cranes.q_min)[:, 2], np.asarray(params.cranes.q_max)[:, 2]], 1
+    )
+    radius, height = (float(x) for x in np.asarray(params.rules)[2:4])
+    times, ratios, corridor_ratios, long_way = [], [], [], []
     for e in np.flatnonzero(episodes["success"]):
         for k in np.flatnonzero(active[e]):
             lift = float(episodes["released_at"][e, k]) * float(params.dt)
-            bound = lower_bound_time((v_max[k], a_max[k]), start[e, k], pick[e, k], place[e, k])
+            ends = start[e, k], pick[e, k], place[e, k]
+            bound = lower_bound_time((v_max[k], a_max[k]), *ends)
+            crane = SimpleNamespace(max_speed=v_max[k], max_accel=a_max[k], hook_range=hook[k])
+            corridor = corridor_bound_time(crane, *ends, height, radius)
             times.append(lift)
             ratios.append(lift / bound if bound > 0 else float("nan"))
+            corridor_ratios.append(lift / corridor if corridor > 0 else float("nan"))
             long_way.append(episodes["loaded_slew"][e, k] > np.pi)
     n_ep = len(episodes["success"])
 
@@ -174,6 +185,7 @@ def summarise(params: EnvParams, episodes: dict[str, np.ndarray]) -> dict[str, f
         "min_internal_clearance_m": least(episodes["min_internal"]),
         "mean_lift_time_s": float(np.mean(times)) if times else None,
         "lift_time_ratio": float(np.mean(ratios)) if ratios else None,
+        "corridor_time_ratio": float(np.mean(corridor_ratios)) if corridor_ratios else None,
         "long_way_rate": float(np.mean(long_way)) if long_way else None,
         "success_by_crane": by_crane,
         "shield_interventions": int(np.sum(episodes["interventions"])),

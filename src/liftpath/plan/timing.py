@@ -98,7 +98,7 @@ def axis_time_between(
 
 
 def corridor_bound_time(
-    crane: Crane,
+    crane: Crane | object,
     q_start: np.ndarray,
     q_pick: np.ndarray,
     q_place: np.ndarray,
@@ -106,7 +106,8 @@ def corridor_bound_time(
     corridor_radius: float,
     from_corridor: bool = False,
 ) -> float:
-    """A lower bound of a lift [s] that counts its vertical approaches, no obstacles.
+    """A lower bound of a lift [s] that counts its vertical approaches, no obstacles. ``crane``:
+    a Crane, or anything with its ``max_speed``, ``max_accel`` and ``hook_range``.
 
     Every liftpath lift meets the module through its corridors: the empty hook comes down the
     last ``corridor_height`` [m] onto the module, the module rises that far off the pick point
