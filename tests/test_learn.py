@@ -490,9 +490,15 @@ def test_evaluate_json_reports_every_metric_of_the_bundled_policies(monkeypatch,
         "min_internal_clearance_m",
         "mean_lift_time_s",
         "lift_time_ratio",
+        "corridor_time_ratio",
         "long_way_rate",
     ):
         assert key in result
+    code, out, _ = run_cli(
+        monkeypatch, capsys, "evaluate", "--policy", "bundled", "--stage", "c1",
+        "--episodes", "8", "--seed", "4",
+    )  # fmt: skip
+    assert code == 0 and "least external clearance [m]" in out and "mean lift time [s]" in out
 
 
 def test_reward_changes_reach_the_training_environments_and_bad_names_are_refused(tmp_path):

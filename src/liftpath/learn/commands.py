@@ -9,6 +9,7 @@ from typing import Annotated
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
@@ -191,12 +192,13 @@ def evaluate_command(
         ("least internal clearance [m]", _num(result["min_internal_clearance_m"])),
         ("mean lift time [s]", _num(result["mean_lift_time_s"], 1)),
         ("lift time / time-optimal bound", _num(result["lift_time_ratio"])),
+        ("  / the bound with its corridors", _num(result["corridor_time_ratio"])),
         ("loaded slews the long way round", _pct(result["long_way_rate"])),
     ]
     if shield:
         rows.append(("steps the shield changed", f"{result['shield_interventions']:,}"))
-    for row in rows:
-        table.add_row(*row)
+    for label, value in rows:
+        table.add_row(escape(label), value)  # "[m]" is a unit, not markup
     Console().print(table)
 
 
