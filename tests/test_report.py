@@ -24,11 +24,11 @@ from liftpath.liftplan import (
     scene_for_plan,
     scripted_plan,
 )
+from liftpath.plan.timing import corridor_bound_time, lower_bound_time
 from liftpath.report import build_report
 from liftpath.report.html import summary_table
 from liftpath.report.metrics import (
     G,
-    _lower_bound_time,
     compare_timelines,
     lift_configurations,
     summarize,
@@ -318,8 +318,19 @@ def test_the_summary_of_a_small_plan_equals_a_hand_computation(site, small):
     assert c.control_effort_s == pytest.approx(1 + 1 + 1)  # the last stamp drives nothing
     assert c.hoist_work_mj == pytest.approx(24_500 * G * 3 / 1e6)  # 24.5 t raised 3 m
     q_pick, q_place = lift_configurations(site, plan.cranes[0])
-    bound = _lower_bound_time(site.crane("TC1"), plan.cranes[0].q[0], q_pick, q_place)
+    crane, rules = site.crane("TC1"), site.rules
+    bound = lower_bound_time(crane, plan.cranes[0].q[0], q_pick, q_place)
     assert c.lower_bound_s == pytest.approx(bound) and c.ratio == pytest.approx(3.0 / bound)
+    corridor = corridor_bound_time(
+        crane,
+        plan.cranes[0].q[0],
+        q_pick,
+        q_place,
+        rules.corridor_height_m,
+        rules.corridor_radius_m,
+    )
+    assert c.corridor_bound_s == pytest.approx(corridor) and corridor > bound
+    assert c.corridor_ratio == pytest.approx(3.0 / corridor)
 
 
 def test_the_summary_takes_the_least_clearances_between_pick_and_set_down(small):
@@ -363,11 +374,11 @@ def test_the_lower_bound_of_a_lift_equals_a_hand_computation(slow_crane):
     # top speed: 2*sqrt(2/0.5) = 4 s; hoist 0.25 m, triangle: 2*sqrt(0.25/0.25) = 2 s -> 12 s.
     # pick -> place: slew 2π - 6 rad the short way: 4.83 s (62 s the long way); trolley 10 m:
     # 10/1 + 1/0.5 = 12 s; hoist 0 -> 12 s.
-    assert _lower_bound_time(slow_crane, q_start, q_pick, q_place) == pytest.approx(24.0)
+    assert lower_bound_time(slow_crane, q_start, q_pick, q_place) == pytest.approx(24.0)
 
 
 def test_the_lower_bound_of_a_short_slew_is_a_triangle_profile(slow_crane):
     q = np.array([0.0, 10.0, 10.0])
-    assert _lower_bound_time(slow_crane, q, q, q) == 0.0
+    assert lower_bound_time(slow_crane, q, q, q) == 0.0
     short = np.array([0.05, 10.0, 10.0])  # slew 0.05 rad, below v²/a = 0.2 rad: never at top speed
-    assert _lower_bound_time(slow_crane, q, short, short) == pytest.approx(2 * math.sqrt(1.0))
+    assert lower_bound_time(slow_crane, q, short, short) == pytest.approx(2 * math.sqrt(1.0))

@@ -62,10 +62,10 @@ def test_a_set_module_is_an_obstacle_to_the_lifts_after_it(storey):
 def test_the_report_recomputes_the_storeys_figures_from_the_tracks(storey):
     site, plan, _ = storey
     recomputed = storey_summary(site, plan)
-    for key in ("makespan_s", "makespan_lower_bound_s"):
+    for key in ("makespan_s", "makespan_lower_bound_s", "makespan_corridor_bound_s"):
         assert recomputed[key] == pytest.approx(plan.metrics[key], abs=0.01)
     for crane, c in plan.metrics["cranes"].items():
-        for key in ("busy_s", "waiting_s", "lower_bound_s"):
+        for key in ("busy_s", "waiting_s", "lower_bound_s", "corridor_bound_s"):
             assert recomputed["cranes"][crane][key] == pytest.approx(c[key], abs=0.6)
     report = build_report(site, plan)
     assert "gantt.png" in report.files and report.summary.passes

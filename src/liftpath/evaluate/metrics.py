@@ -20,26 +20,35 @@ import numpy as np
 from liftpath.crane.kinematics import forward_kinematics, hook_point_for, inverse_kinematics
 from liftpath.liftplan import ClearanceTimeline, LiftPlan
 from liftpath.plan.timing import corridor_bound_time, lower_bound_time
-from liftpath.site.model import Site
+from liftpath.site.model import Crane, Site
 
 G = 9.81
 HOOK_MASS = 1000.0
 
 
 def lift_bounds(
-    site: Site, crane_id: str, module_id: str, q_start: np.ndarray
+    site: Site,
+    crane: Crane,
+    q_start: np.ndarray,
+    q_pick: np.ndarray,
+    q_place: np.ndarray,
+    from_corridor: bool = False,
 ) -> tuple[float, float]:
-    """The lift's time-optimal lower bound [s] from q_start (pick leg then place leg) and its
-    corridor bound (the same with the vertical approaches through the corridors)."""
-    crane, m = site.crane(crane_id), site.module(module_id)
-    pick = inverse_kinematics(crane, hook_point_for(crane, m, m.pick))
-    place = inverse_kinematics(crane, hook_point_for(crane, m, m.place))
-    start = np.asarray(q_start, float)
+    """A lift's time-optimal lower bound [s] (pick leg then place leg) and its corridor bound
+    (the same with the vertical approaches through the corridors; ``from_corridor``: the crane
+    starts at its last set-down)."""
     rules = site.rules
+    start = np.asarray(q_start, float)
     corridor = corridor_bound_time(
-        crane, start, pick, place, rules.corridor_height_m, rules.corridor_radius_m
+        crane,
+        start,
+        q_pick,
+        q_place,
+        rules.corridor_height_m,
+        rules.corridor_radius_m,
+        from_corridor,
     )
-    return lower_bound_time(crane, start, pick, place), corridor
+    return lower_bound_time(crane, start, q_pick, q_place), corridor
 
 
 def plan_metrics(site: Site, plan: LiftPlan, timeline: ClearanceTimeline | None) -> dict:
@@ -74,7 +83,12 @@ def plan_metrics(site: Site, plan: LiftPlan, timeline: ClearanceTimeline | None)
             "completed": bool(release),
         }
         if track.module:
-            bound, corridor = lift_bounds(site, track.crane, track.module, track.q[0])
+            m = site.module(track.module)
+            pick, place = (
+                inverse_kinematics(crane, hook_point_for(crane, m, pose))
+                for pose in (m.pick, m.place)
+            )
+            bound, corridor = lift_bounds(site, crane, track.q[0], pick, place)
             entry["lower_bound_s"] = bound
             entry["time_ratio"] = lift_time / bound if release else None
             entry["corridor_bound_s"] = corridor

@@ -79,6 +79,8 @@ def _rows(summary: Summary) -> list[tuple[str, list[tuple[str, str]]]]:
         row("duration, start to set-down [s]", lambda c: f"{c.duration_s:.1f}"),
         row("time-optimal lower bound [s]", lambda c: _num(c.lower_bound_s, ".1f")),
         row("ratio to the lower bound", lambda c: _num(c.ratio, ".2f")),
+        row("corridor bound [s]", lambda c: _num(c.corridor_bound_s, ".1f")),
+        row("ratio to the corridor bound", lambda c: _num(c.corridor_ratio, ".2f")),
         row("hook path, whole track [m]", lambda c: f"{c.path_m:.1f}"),
         row("hook path, pick to set-down [m]", lambda c: f"{c.loaded_path_m:.1f}"),
         row("control effort Σ a² Δt [s]", lambda c: f"{c.control_effort_s:.1f}"),

@@ -4,9 +4,11 @@ Definitions (every one is computed from the plan as written, at its own time sta
 
 - **duration** [s]: from the crane's first time stamp to its set-down (its last ``release``
   event); a crane that sets nothing down counts to its last time stamp.
-- **lower bound** [s]: ``_lower_bound_time``, the time-optimal lift with no obstacles: each axis
-  at its speed and acceleration limits on a trapezoidal profile, the three axes in parallel,
-  start -> pick, then pick -> place. **ratio** = duration / lower bound (1 is unbeatable).
+- **lower bound** [s]: ``plan.timing.lower_bound_time``, the time-optimal lift with no
+  obstacles: each axis at its speed and acceleration limits on a trapezoidal profile, the three
+  axes in parallel, start -> pick, then pick -> place. **ratio** = duration / lower bound (1 is
+  unbeatable). **corridor bound** [s]: ``plan.timing.corridor_bound_time``, the same with the
+  lift's vertical approaches through its corridors; **corridor ratio** = duration / it.
 - **hook path** [m]: the summed straight distances between the hook points of successive time
   stamps, over the whole track; **loaded path** [m]: the same from pick to set-down.
 - **control effort** [s]: Σ over time steps and axes of action² · Δt, the action being the
@@ -35,43 +37,13 @@ import jax.numpy as jnp
 import numpy as np
 
 from liftpath.crane.kinematics import forward_kinematics, hook_point_for, inverse_kinematics
+from liftpath.evaluate.metrics import lift_bounds
 from liftpath.liftplan import ClearanceTimeline, CraneTrack, LiftPlan, lifted_modules, sample_track
 from liftpath.scene import Scene
 from liftpath.site.model import Crane, Site
 
 G = 9.80665
 """standard gravity [m/s²]"""
-
-
-def _axis_time(distance: float, v_max: float, a_max: float) -> float:
-    """Least time [s] to move ``distance`` from rest to rest at ``v_max``, ``a_max``."""
-    d = abs(distance)
-    if d <= v_max * v_max / a_max:  # triangle: never reaches top speed
-        return 2.0 * math.sqrt(d / a_max)
-    return d / v_max + v_max / a_max  # trapezoid: accelerate, cruise, decelerate
-
-
-def _move_time(crane: Crane, q0: np.ndarray, q1: np.ndarray) -> float:
-    dq = np.asarray(q1, float) - np.asarray(q0, float)
-    dq[0] = (dq[0] + math.pi) % (2 * math.pi) - math.pi  # slew the short way round
-    return max(
-        _axis_time(float(d), v, a)
-        for d, v, a in zip(dq, crane.max_speed, crane.max_accel, strict=True)
-    )
-
-
-def _lower_bound_time(
-    crane: Crane, q_start: np.ndarray, q_pick: np.ndarray, q_place: np.ndarray
-) -> float:
-    """Time-optimal lower bound of a lift [s]: start -> pick, then pick -> place, each move as
-    fast as the slowest of its three axes allows (axes in parallel, each on a trapezoidal
-    velocity profile at the crane's speed and acceleration limits, from rest to rest, slew the
-    short way round), with no obstacles and no stop other than at the pick.
-
-    A stand-in with the semantics of ``liftpath.plan.timing.lower_bound_time``, to be replaced
-    by it.
-    """
-    return _move_time(crane, q_start, q_pick) + _move_time(crane, q_pick, q_place)
 
 
 def lift_configurations(site: Site, track: CraneTrack) -> tuple[np.ndarray, np.ndarray] | None:
@@ -110,6 +82,9 @@ class CraneSummary:
     lower_bound_s: float | None
     ratio: float | None
     """duration / lower bound"""
+    corridor_bound_s: float | None
+    corridor_ratio: float | None
+    """duration / corridor bound"""
     path_m: float
     """hook path over the whole track"""
     loaded_path_m: float
@@ -226,11 +201,13 @@ def _crane_summary(
     end = span[1] if span is not None else float(track.t[-1])
     duration = end - float(track.t[0])
     modules = lifted_modules(track)
-    if len(modules) > 1:  # a storey: every lift's bound, each from the last set-down
-        bound = sum(c.lower_bound_s for c in storey_cycles(site, track))
-    else:
-        configs = lift_configurations(site, track)
-        bound = None if configs is None else _lower_bound_time(crane, track.q[0], *configs)
+    bound = corridor_bound = None
+    if len(modules) > 1:  # a storey: every lift's bounds, each from the last set-down
+        cycles = storey_cycles(site, track)
+        bound = sum(c.lower_bound_s for c in cycles)
+        corridor_bound = sum(c.corridor_bound_s for c in cycles)
+    elif (configs := lift_configurations(site, track)) is not None:
+        bound, corridor_bound = lift_bounds(site, crane, track.q[0], *configs)
     k = tl.crane_ids.index(track.crane)
     pairs = [p for p, pair in enumerate(tl.pairs) if track.crane in pair]
     min_ext = min_out = min_int = None
@@ -255,6 +232,8 @@ def _crane_summary(
         duration_s=duration,
         lower_bound_s=bound,
         ratio=None if not bound else duration / bound,
+        corridor_bound_s=corridor_bound,
+        corridor_ratio=None if not corridor_bound else duration / corridor_bound,
         path_m=path_length(hooks),
         loaded_path_m=loaded_path,
         control_effort_s=control_effort(track),
@@ -367,6 +346,7 @@ class Cycle:
     pick_s: float
     release_s: float
     lower_bound_s: float
+    corridor_bound_s: float
 
 
 def storey_cycles(site: Site, track: CraneTrack) -> list[Cycle]:
@@ -384,15 +364,16 @@ def storey_cycles(site: Site, track: CraneTrack) -> list[Cycle]:
         module = site.module(pick.module)
         q_pick = inverse_kinematics(crane, hook_point_for(crane, module, module.pick))
         q_place = inverse_kinematics(crane, hook_point_for(crane, module, module.place))
-        bound = _lower_bound_time(crane, q_from, q_pick, q_place)
-        cycles.append(Cycle(track.crane, pick.module, free, start, pick.t, release, bound))
+        bounds = lift_bounds(site, crane, q_from, q_pick, q_place, from_corridor=bool(cycles))
+        cycles.append(Cycle(track.crane, pick.module, free, start, pick.t, release, *bounds))
         free, q_from = release, q_place
     return cycles
 
 
 def storey_summary(site: Site, plan: LiftPlan) -> dict:
     """The storey's makespan, its lower bound (per crane the sum of its lifts' lower bounds, the
-    larger of the cranes'), and each crane's busy, waiting and idle time [s]."""
+    larger of the cranes'), its corridor bound (the same with the lifts' corridor bounds), and
+    each crane's busy, waiting and idle time [s]."""
     cycles = {track.crane: storey_cycles(site, track) for track in plan.cranes}
     makespan = max((c[-1].release_s for c in cycles.values() if c), default=0.0)
     cranes = {}
@@ -405,12 +386,15 @@ def storey_summary(site: Site, plan: LiftPlan) -> dict:
             "waiting_s": waiting,
             "idle_s": max(0.0, makespan - busy - waiting),
             "lower_bound_s": sum(c.lower_bound_s for c in own),
+            "corridor_bound_s": sum(c.corridor_bound_s for c in own),
         }
     bound = max((c["lower_bound_s"] for c in cranes.values()), default=0.0)
+    corridor = max((c["corridor_bound_s"] for c in cranes.values()), default=0.0)
     return {
         "modules": sum(len(c) for c in cycles.values()),
         "makespan_s": makespan,
         "makespan_lower_bound_s": bound,
         "makespan_ratio": makespan / bound if bound > 0 else None,
+        "makespan_corridor_bound_s": corridor,
         "cranes": cranes,
     }
