@@ -19,36 +19,11 @@ import numpy as np
 
 from liftpath.crane.kinematics import forward_kinematics, hook_point_for, inverse_kinematics
 from liftpath.liftplan import ClearanceTimeline, LiftPlan
-from liftpath.plan.timing import corridor_bound_time, lower_bound_time
-from liftpath.site.model import Crane, Site
+from liftpath.plan.timing import lift_bounds
+from liftpath.site.model import Site
 
 G = 9.81
 HOOK_MASS = 1000.0
-
-
-def lift_bounds(
-    site: Site,
-    crane: Crane,
-    q_start: np.ndarray,
-    q_pick: np.ndarray,
-    q_place: np.ndarray,
-    from_corridor: bool = False,
-) -> tuple[float, float]:
-    """A lift's time-optimal lower bound [s] (pick leg then place leg) and its corridor bound
-    (the same with the vertical approaches through the corridors; ``from_corridor``: the crane
-    starts at its last set-down)."""
-    rules = site.rules
-    start = np.asarray(q_start, float)
-    corridor = corridor_bound_time(
-        crane,
-        start,
-        q_pick,
-        q_place,
-        rules.corridor_height_m,
-        rules.corridor_radius_m,
-        from_corridor,
-    )
-    return lower_bound_time(crane, start, q_pick, q_place), corridor
 
 
 def plan_metrics(site: Site, plan: LiftPlan, timeline: ClearanceTimeline | None) -> dict:

@@ -40,13 +40,7 @@ from liftpath.liftplan import CraneTrack, Event, LiftPlan, plan_clearance
 from liftpath.plan.certificate import Checker, certify_path, certify_timed
 from liftpath.plan.coordinate import shortest_wait, timed_checker, warm_up
 from liftpath.plan.lift import LegPlanner, LiftResult, PlanConfig, lift_points, plan_lift
-from liftpath.plan.timing import (
-    Chain,
-    Trajectory,
-    corridor_bound_time,
-    lower_bound_time,
-    time_path,
-)
+from liftpath.plan.timing import Chain, Trajectory, lift_bounds, time_path
 from liftpath.scene import lift_scene, module_obstacle
 from liftpath.site.model import Module, Obstacle, Site
 
@@ -335,16 +329,8 @@ def _plan_next(
     if rise is not None:
         result = _after(rise, result)
     pts = lift_points(site, c, module)
-    bound = lower_bound_time(c, crane.pose, pts.q_pick, pts.q_place)
-    rules = site.rules
-    corridor = corridor_bound_time(
-        c,
-        crane.pose,
-        pts.q_pick,
-        pts.q_place,
-        rules.corridor_height_m,
-        rules.corridor_radius_m,
-        from_corridor=rise is not None,
+    bound, corridor = lift_bounds(
+        site, c, crane.pose, pts.q_pick, pts.q_place, from_corridor=rise is not None
     )
     lift = StoreyLift(result, len(crane.lifts), crane.free_at, crane.free_at, bound, corridor)
     if other is None:

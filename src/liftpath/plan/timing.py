@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from liftpath.site.model import Crane
+from liftpath.site.model import Crane, Site
 
 
 def wrap(angle: np.ndarray | float) -> np.ndarray | float:
@@ -153,6 +153,31 @@ def corridor_bound_time(
         half(q_start, q_pick, (at_start, at_pick))
         + half(q_pick, q_place, (at_pick, corridor(q_place)))
     )
+
+
+def lift_bounds(
+    site: Site,
+    crane: Crane,
+    q_start: np.ndarray,
+    q_pick: np.ndarray,
+    q_place: np.ndarray,
+    from_corridor: bool = False,
+) -> tuple[float, float]:
+    """A lift's time-optimal lower bound [s] (pick leg then place leg) and its corridor bound
+    (the same with the vertical approaches through the corridors; ``from_corridor``: the crane
+    starts at its last set-down)."""
+    rules = site.rules
+    start = np.asarray(q_start, float)
+    corridor = corridor_bound_time(
+        crane,
+        start,
+        q_pick,
+        q_place,
+        rules.corridor_height_m,
+        rules.corridor_radius_m,
+        from_corridor,
+    )
+    return lower_bound_time(crane, start, q_pick, q_place), corridor
 
 
 def sync_limits(delta: np.ndarray, v_max: np.ndarray, a_max: np.ndarray) -> tuple[float, float]:
