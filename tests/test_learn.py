@@ -20,6 +20,7 @@ from liftpath.learn.config import config_from_dict, load_config
 from liftpath.learn.evaluate import run_episodes, scripted_policy, summarise
 from liftpath.learn.plots import learning_curve
 from liftpath.learn.ppo import PPO, PPOConfig
+from liftpath.learn.replay import init_replay, step_replay
 from liftpath.learn.runner import Curriculum
 from liftpath.learn.tensorboard import SummaryWriter, read_scalars
 from liftpath.plan.timing import axis_time, corridor_bound_time, lower_bound_time
@@ -343,6 +344,43 @@ def test_a_config_with_an_unknown_field_is_refused(tmp_path):
     path.write_text("ppo:\n  num_env: 3\n")
     with pytest.raises(LiftpathError, match="unknown field 'num_env'"):
         load_config(path)
+
+
+@pytest.mark.parametrize(
+    "field", ["failure_replay: 1.0", "failure_replay: -0.1", "failure_replay_lead: 0"]
+)
+def test_a_failure_replay_out_of_range_is_refused(tmp_path, field):
+    path = tmp_path / "c.yaml"
+    path.write_text(f"stages:\n  c2: {{ppo: {{{field}}}}}\n")
+    with pytest.raises(LiftpathError, match=f"c2: ppo.{field.split(':')[0]}: must be"):
+        load_config(path)
+
+
+def test_a_collision_replays_the_state_a_few_steps_before_it(c1):
+    env, params = c1
+    key = jax.random.PRNGKey(0)
+    obs, start = jax.vmap(env.reset, in_axes=(0, None))(jax.random.split(key, 2), params)
+    replay = init_replay(start, obs, size=4)
+    never = jnp.zeros(2, bool)
+
+    def at(t):  # both environments t steps into their episodes, marked in q and obs
+        return start.replace(t=jnp.full(2, t, jnp.int32), q=start.q + t), obs + t
+
+    for t in range(1, 8):  # snapshots every 3 steps: the latest at step 6, the one before at 3
+        replay, *_ = step_replay(replay, key, *at(t), never, never, rate=1.0, lead=3)
+    # environment 0 collides at step 8, its next episode's first state in hand
+    hit = jnp.array([True, False])
+    replay, state, seen = step_replay(replay, key, start, obs, hit, hit, rate=1.0, lead=3)
+    assert int(replay.stored[0]) == 1
+    assert int(replay.ring.t[0]) == 3  # 5 steps before the contact, the older snapshot
+    assert int(state.t[0]) == 3  # rate 1: the next episode is the rest of that one
+    np.testing.assert_allclose(np.asarray(state.q[0]), np.asarray(start.q[0] + 3))
+    np.testing.assert_allclose(np.asarray(seen[0]), np.asarray(obs[0] + 3))
+    assert int(state.t[1]) == 0  # environment 1 did not end: untouched
+
+    # a replayed episode that collides at once puts its own start back, not the last episode's
+    replay, *_ = step_replay(replay, key, *at(4), hit, hit, rate=0.0, lead=3)
+    assert int(replay.stored[0]) == 2 and int(replay.ring.t[1]) == 3
 
 
 def test_the_bundled_configs_load():

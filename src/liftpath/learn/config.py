@@ -287,6 +287,7 @@ def _validate(c: CurriculumConfig, where: str) -> None:
     if not c.demo_noise >= 0:
         raise LiftpathError(f"{where}: demo_noise must be 0 or more, not {c.demo_noise!r}")
     for name in STAGE_ORDER:
+        _validate_replay(c.stage_ppo(name) if name in c.stages else p, f"{where}: {name}: ppo")
         if name in c.stages:
             _validate_imitation(c, name, f"{where}: stages.{name}")
     for name, value in (
@@ -324,6 +325,15 @@ def load_config(path: str | Path | None) -> CurriculumConfig:
     except yaml.YAMLError as e:
         raise LiftpathError(f"{path}: not valid YAML or JSON ({str(e).splitlines()[0]})") from e
     return config_from_dict(data or {}, str(path))
+
+
+def _validate_replay(p: PPOConfig, where: str) -> None:
+    if not (isinstance(p.failure_replay, int | float) and 0 <= p.failure_replay < 1):
+        raise LiftpathError(f"{where}.failure_replay: must be in [0, 1), not {p.failure_replay!r}")
+    for name in ("failure_replay_size", "failure_replay_lead"):
+        value = getattr(p, name)
+        if not isinstance(value, int) or value < 1:
+            raise LiftpathError(f"{where}.{name}: must be a positive whole number, not {value!r}")
 
 
 def _validate_imitation(c: CurriculumConfig, stage: str, where: str) -> None:

@@ -43,6 +43,7 @@ from liftpath.learn import operator
 from liftpath.learn.bc import BCConfig
 from liftpath.learn.gail import GAILConfig
 from liftpath.learn.lanes import LaneParams, Lanes
+from liftpath.learn.replay import FailureReplay, init_replay, step_replay
 
 
 @dataclass(frozen=True)
@@ -98,6 +99,14 @@ class PPOConfig:
     PPO loses the signal that would turn it round"""
     bound_soft: float = 1.1
     """where the penalty on action means begins"""
+    failure_replay: float = 0.0
+    """share of the episodes that end restarted from a state shortly before a recent collision
+    (``liftpath.learn.replay``; 0: every episode starts at the environment's reset)"""
+    failure_replay_size: int = 512
+    """states before a collision kept for that, per lane and device (the latest)"""
+    failure_replay_lead: int = 8
+    """control steps between an environment's snapshots: a replayed state lies this many to
+    twice as many steps before its collision"""
     normalize_obs: bool = True
     """normalise observations by running mean and variance (carried from stage to stage)"""
     normalize_reward: bool = False
@@ -157,6 +166,7 @@ class TrainState:
     key: chex.PRNGKey  # (2,)
     update: chex.Array  # () int32 updates done in this stage
     imitation: dict = field(default_factory=dict)  # demo buffer (n, M, ...), discriminators
+    replay: tuple = ()  # per lane a FailureReplay (failure_replay > 0)
 
 
 AXIS = "envs"
@@ -241,9 +251,11 @@ class PPO:
 
     def _specs(self, ts: TrainState) -> TrainState:
         """Partition specs of a TrainState: the environments' leaves split, the rest whole."""
-        split = jax.tree_util.tree_map(lambda _: P(AXIS), (ts.env_state, ts.obs, ts.ret_acc))
+        split = jax.tree_util.tree_map(
+            lambda _: P(AXIS), (ts.env_state, ts.obs, ts.ret_acc, ts.replay)
+        )
         whole = jax.tree_util.tree_map(lambda _: P(), ts)
-        return whole.replace(env_state=split[0], obs=split[1], ret_acc=split[2])
+        return whole.replace(env_state=split[0], obs=split[1], ret_acc=split[2], replay=split[3])
 
     def data_parallel(self, fn: Callable) -> Callable:
         """``fn(ts, params) -> (ts, metrics)`` jitted; with several devices, run by each on its
@@ -307,6 +319,10 @@ class PPO:
         ]
         obs = self.lanes.to_slots([o for o, _ in resets])
         env_state = tuple(s for _, s in resets)
+        replay = ()
+        if cfg.failure_replay > 0:  # every device a ring of its own: the rings split with the envs
+            size = cfg.failure_replay_size * self.devices
+            replay = tuple(init_replay(s, o, size, self.devices) for o, s in resets)
         if carry is not None and cfg.normalize_obs:
             stats = nn.adopt_unseen(stats, obs, self._mask(env_state))
         zeros = jnp.zeros((self.n,), jnp.float32)
@@ -321,6 +337,7 @@ class PPO:
             key=key,
             update=jnp.zeros((), jnp.int32),
             imitation=imitation,
+            replay=replay,
         )
 
     def _init_imitation(self, key: chex.PRNGKey, demos: dict) -> dict:
@@ -341,15 +358,22 @@ class PPO:
             ]
         )
 
-    def _step_lanes(self, key: chex.PRNGKey, env_state: tuple, action: chex.Array, params: tuple):
+    def _step_lanes(
+        self, key: chex.PRNGKey, env_state: tuple, action: chex.Array, params: tuple, replay: tuple
+    ):
         """Every lane one step with the slots' actions (M, n, 3): the next observations, the
-        states and per slot (M, n) the reward, the end of the lane's episode and its figures."""
-        outs = []
+        states, per slot (M, n) the reward, the end of the lane's episode and its figures, and
+        the lanes' failure replays."""
+        outs, replayed = [], []
         keys = jax.random.split(key, len(self.lanes.lanes))
         for i, (lane, p) in enumerate(zip(self.lanes.lanes, params, strict=True)):
             step = jax.vmap(lane.env.step, in_axes=(0, 0, 0, None))
             ks = jax.random.split(keys[i], self.local_envs)
-            outs.append(step(ks, env_state[i], self.lanes.to_lane(i, action), p))
+            out = step(ks, env_state[i], self.lanes.to_lane(i, action), p)
+            if replay:
+                out, r = self._replay(replay[i], jax.random.fold_in(keys[i], 1), out)
+                replayed.append(r)
+            outs.append(out)
 
         each = self.lanes.broadcast_to_slots
         info = [o[5] for o in outs]
@@ -363,7 +387,23 @@ class PPO:
         }
         obs = self.lanes.to_slots([o[0] for o in outs])
         reward = self.lanes.to_slots([o[2] for o in outs])
-        return obs, tuple(o[1] for o in outs), reward, done, episode
+        return obs, tuple(o[1] for o in outs), reward, done, episode, tuple(replayed)
+
+    def _replay(self, replay: FailureReplay, key: chex.PRNGKey, out: tuple) -> tuple:
+        """One lane's step with some of its ended episodes restarted by its failure replay."""
+        obs, state, reward, term, trunc, info = out
+        cfg = self.cfg
+        replay, state, obs = step_replay(
+            replay,
+            key,
+            state,
+            obs,
+            term | trunc,
+            info["collision"],
+            cfg.failure_replay,
+            cfg.failure_replay_lead,
+        )
+        return (obs, state, reward, term, trunc, info), replay
 
     def _expert(self, env_state: tuple, params: tuple) -> chex.Array:
         """The scripted operator's actions (M, n, 3) in every lane."""
@@ -396,7 +436,7 @@ class PPO:
         floor = self._floor(ts.update)
 
         def body(carry: tuple, _: None) -> tuple:
-            env_state, obs, ret_acc, key = carry
+            env_state, obs, ret_acc, replay, key = carry
             key, k_act, k_mix, k_step = jax.random.split(key, 4)
             mask = self._mask(env_state)
             mean, log_std, value = self._apply(ts.nets, ts.stats, obs, floor)
@@ -409,8 +449,8 @@ class PPO:
                 expert = action
                 executed = action
             logp = nn.log_prob(mean, log_std, executed)
-            obs2, env_state2, reward, done, episode = self._step_lanes(
-                k_step, env_state, executed, params
+            obs2, env_state2, reward, done, episode, replay = self._step_lanes(
+                k_step, env_state, executed, params, replay
             )
             if "disc" in ts.imitation:  # GAIL: the discriminator's reward where the crane works
                 bonus = gaillib.gail_reward(cfg.gail, ts.imitation["disc"], ts.stats, obs, executed)
@@ -433,12 +473,14 @@ class PPO:
                 | ({"expert": expert} if teacher else {})
                 | ({"discounted": discounted} if cfg.normalize_reward else {})
             )
-            return (env_state2, obs2, ret_acc, key), out
+            return (env_state2, obs2, ret_acc, replay, key), out
 
         key, k_roll = jax.random.split(ts.key)
-        carry = (ts.env_state, ts.obs, ts.ret_acc, self._own(k_roll))
-        (env_state, obs, ret_acc, _), traj = jax.lax.scan(body, carry, None, length=cfg.num_steps)
-        ts = ts.replace(env_state=env_state, obs=obs, ret_acc=ret_acc, key=key)
+        carry = (ts.env_state, ts.obs, ts.ret_acc, ts.replay, self._own(k_roll))
+        (env_state, obs, ret_acc, replay, _), traj = jax.lax.scan(
+            body, carry, None, length=cfg.num_steps
+        )
+        ts = ts.replace(env_state=env_state, obs=obs, ret_acc=ret_acc, replay=replay, key=key)
         if cfg.normalize_reward:
             ret_stats = self._return_stats(ts.ret_stats, traj.pop("discounted"), traj["mask"])
             ts = ts.replace(ret_stats=ret_stats)
