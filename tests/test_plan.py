@@ -92,6 +92,32 @@ def test_a_lift_that_cannot_be_planned_is_a_failure_not_a_path(site):
     assert len(result.plan.cranes[0].t) == 1  # the crane stands at its start
 
 
+def test_the_ga_scores_a_population_as_it_scores_each_of_its_individuals(site):
+    import time
+
+    from liftpath.plan import ga
+    from liftpath.plan.coordinate import _checkers
+    from liftpath.plan.lift import LegProblem, lift_points
+
+    module = site.current_lifts[0]
+    k = site.crane_index(site.module(module).crane)
+    rest = np.array([c.start for c in site.cranes], float)
+    _, loaded = _checkers(site, tuple(site.current_lifts), k, rest, ())
+    pts = lift_points(site, site.cranes[k], module)
+    deadline = time.perf_counter() + 60.0
+    problem = LegProblem(loaded, k, pts.pre_pick, pts.pre_place, deadline, PlanConfig())
+    rng = np.random.default_rng(0)
+    seeds = ga._seeds(problem, 4)  # the straight line and the three-phase lift
+    span = problem.bounds()[:, 1] - problem.bounds()[:, 0]
+    genes = ga._clip(problem, seeds[rng.integers(0, 2, 24)] + rng.normal(0, 0.1, (24, 4, 3)) * span)
+    fitness, safe = ga.evaluate(problem, genes)
+    assert 0 < safe.sum() < len(genes)  # both kinds, or the comparison below proves little
+    for i in range(len(genes)):
+        alone, alone_safe = ga.evaluate(problem, genes[i : i + 1])
+        assert alone_safe[0] == safe[i]
+        assert alone[0] == pytest.approx(fitness[i], rel=1e-9)
+
+
 def test_methods_are_pluggable(site):
     @register("standstill")
     def standstill(site, modules, config, options):

@@ -15,6 +15,7 @@ the load to the module's pose there (instead of along the jib). Nothing else is 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import itertools
 from dataclasses import dataclass
 
@@ -136,6 +137,12 @@ class Scene:
     crane_ids: tuple[str, ...]
     lift_modules: tuple[str | None, ...]
     """the module each crane is lifting now (None where it has none)"""
+
+    @functools.cached_property
+    def host(self) -> SceneArrays:
+        """The arrays as NumPy arrays, for the planners' arithmetic on the host: each index
+        into a device array is a dispatch of its own (about 0.4 ms on the CPU)."""
+        return jax.tree_util.tree_map(np.asarray, self.arrays)
 
     @classmethod
     def from_site(cls, site: Site) -> Scene:

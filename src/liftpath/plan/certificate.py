@@ -64,7 +64,7 @@ def reach_radius(scene: Scene, k: int, loaded: bool) -> float:
     crane = scene.site.cranes[k]
     g = crane.geometry
     half = 0.5 * g.jib_width
-    size = np.asarray(scene.arrays.load_size[k], float)
+    size = scene.host.load_size[k].astype(float)
     corner = math.hypot(size[0] / 2, size[1] / 2) if loaded else math.sqrt(2) * 0.4
     return max(
         math.hypot(crane.jib_length, half),
@@ -163,11 +163,11 @@ def corridor_risk(scene: Scene, k: int, q: np.ndarray) -> np.ndarray:
     """(B-1,) the load's turn in a corridor (half-diagonal × π/2) where a step of a loaded crane k
     between consecutive samples q (B, 3) may enter one of its corridors, else 0: the hook moves
     in plan by at most r_max |Δslew| + |Δtrolley| and the load's bottom by |Δhook|."""
-    p = scene.arrays
+    p = scene.host
     crane = scene.site.cranes[k]
     rules = scene.site.rules
-    size = np.asarray(p.load_size[k], float)
-    cor = np.asarray(p.corridors[k], float)  # (2, 4)
+    size = p.load_size[k].astype(float)
+    cor = p.corridors[k].astype(float)  # (2, 4)
     hook = np.stack(
         [
             crane.base[0] + q[:, 1] * np.cos(q[:, 0]),

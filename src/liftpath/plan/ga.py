@@ -26,76 +26,113 @@ planners' ``delta_m``, and faster).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-from liftpath.plan.certificate import corridor_risk, densify, displacement, reach_radius
+from liftpath.plan.certificate import corridor_risk, displacement, reach_radius
 from liftpath.plan.lift import LegProblem
-from liftpath.plan.timing import sync_time, unwrap_path
+from liftpath.plan.timing import wrap
 
 G = 9.81
 UNSAFE = 1.0e4
 SOFT_MARGIN = 3.0
 
 
-def _paths(problem: LegProblem, genes: np.ndarray) -> list[np.ndarray]:
-    return [
-        unwrap_path(np.concatenate([problem.q_from[None], g, problem.q_to[None]])) for g in genes
-    ]
+def _paths(problem: LegProblem, genes: np.ndarray) -> np.ndarray:
+    """(P, K + 2, 3) every individual's path, its ends included, each slew step the short way."""
+    ends = (
+        np.broadcast_to(problem.q_from, (len(genes), 1, 3)),
+        np.broadcast_to(problem.q_to, (len(genes), 1, 3)),
+    )
+    paths = np.concatenate([ends[0], genes, ends[1]], 1).astype(float)
+    slew = wrap(np.diff(paths[..., 0], axis=1))
+    paths[:, 1:, 0] = paths[:, :1, 0] + np.cumsum(slew, 1)
+    return paths
+
+
+def _samples(paths: np.ndarray, r: float, delta: float) -> tuple[np.ndarray, np.ndarray]:
+    """Every path's samples at most ``delta`` apart in displacement bound (as ``densify``), one
+    population after the other (S, 3), and where each individual's begin (P,)."""
+    steps = np.diff(paths, axis=1)
+    n = np.maximum(1, np.ceil(displacement(r, steps) / delta)).astype(int)
+    # a zero step before each path puts its first waypoint among the samples
+    steps = np.concatenate([np.zeros_like(steps[:, :1]), steps], 1).reshape(-1, 3)
+    n = np.concatenate([np.ones((len(paths), 1), int), n], 1).ravel()
+    origin = np.concatenate([paths[:, :1], paths[:, :-1]], 1).reshape(-1, 3)
+    step = np.repeat(np.arange(n.size), n)
+    within = np.arange(step.size) - np.repeat(np.cumsum(n) - n, n) + 1
+    q = origin[step] + (within / n[step])[:, None] * steps[step]
+    sizes = n.reshape(len(paths), -1).sum(1)
+    return q, np.cumsum(sizes) - sizes
+
+
+def _per_step(limit: np.ndarray, d: np.ndarray, moving: np.ndarray) -> np.ndarray:
+    """(P, S) the tightest ``limit / d`` over each step's moving axes (inf where none moves)."""
+    return np.min(np.where(moving, limit / np.where(moving, d, 1.0), np.inf), -1)
+
+
+def _durations(steps: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """(P,) each path's synchronised rest-to-rest time (``timing.sync_time`` of every step)."""
+    d = np.abs(steps)
+    sigma, alpha = (_per_step(x, d, d > 1e-12) for x in (v, a))
+    moving = np.isfinite(sigma)
+    sigma, alpha = np.where(moving, sigma, 1.0), np.where(moving, alpha, 1.0)
+    triangle = sigma * sigma / alpha >= 1.0
+    t = np.where(triangle, 2.0 * np.sqrt(1.0 / alpha), 1.0 / sigma + sigma / alpha)
+    return np.sum(np.where(moving, t, 0.0), -1)
+
+
+def _peak_speeds(paths: np.ndarray, steps: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """(P, S) the load's peak speed on each step's trapezoid [m/s]."""
+    d = np.abs(steps)
+    moving = d > 1e-9
+    sigma, alpha = (_per_step(x, d, moving) for x in (v, a))
+    ds = np.where(moving.any(-1), np.minimum(sigma, np.sqrt(alpha)), 0.0)  # peak of s' on [0, 1]
+    reach = paths[..., 1].max(1, keepdims=True)
+    return ds * np.sqrt((d[..., 0] * reach) ** 2 + d[..., 1] ** 2 + d[..., 2] ** 2)
+
+
+def _turning(steps: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """(P,) the sum of turning angles between consecutive steps, in q scaled to seconds."""
+    scaled = steps / v
+    norms = np.linalg.norm(scaled, axis=-1)
+    u, w, nu, nw = scaled[:, :-1], scaled[:, 1:], norms[:, :-1], norms[:, 1:]
+    both = (nu > 1e-9) & (nw > 1e-9)
+    cos = np.sum(u * w, -1) / np.where(both, nu * nw, 1.0)
+    return np.sum(np.where(both, np.arccos(np.clip(cos, -1, 1)), 0.0), -1)
 
 
 def evaluate(problem: LegProblem, genes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Fitness (P,) and safety (P,) of a population of genes (P, K, 3)."""
+    """Fitness (P,) and safety (P,) of a population of genes (P, K, 3), in one clearance query
+    of every individual's samples."""
     checker, k = problem.checker, problem.k
     cfg = problem.config
     loaded = bool(checker.loaded[k])
     r = reach_radius(checker.scene, k, loaded)
     paths = _paths(problem, genes)
-    samples = [densify(p, r, cfg.ga_delta_m)[0] for p in paths]
-    sizes = [len(s) for s in samples]
-    margin = problem.margins(np.concatenate(samples))
+    q, begins = _samples(paths, r, cfg.ga_delta_m)
+    margin = problem.margins(q)
+    d = displacement(r, np.diff(q, axis=0))
+    if loaded:
+        d = d + corridor_risk(checker.scene, k, q)
+    step_ok = np.append(0.5 * (margin[:-1] + margin[1:] - d) >= 0, True)
+    step_ok[begins[1:] - 1] = True  # from one individual's last sample to the next one's first
+    safe = np.logical_and.reduceat((margin >= 0) & step_ok, begins)
+    least = np.minimum.reduceat(margin, begins)
+
     crane = problem.crane
     v, a = np.asarray(crane.max_speed, float), np.asarray(crane.max_accel, float)
     mass = float(checker.scene.site.module(checker.scene.lift_modules[k]).mass) if loaded else 0.0
     mass += 1000.0  # hook block and rigging
+    steps = np.diff(paths, axis=1)
+    raised = np.clip(-steps[..., 2], 0, None).sum(1)
+    peak = _peak_speeds(paths, steps, v, a)
+    energy = (mass * G * raised + 0.5 * mass * np.sum(peak**2, 1)) / 1e6
+    penalty = np.maximum(0.0, SOFT_MARGIN - least)
     w_t, w_e, w_c, w_s = cfg.ga_weights
-    fitness, safe = np.zeros(len(genes)), np.zeros(len(genes), bool)
-    start = 0
-    for i, (path, q) in enumerate(zip(paths, samples, strict=True)):
-        m = margin[start : start + sizes[i]]
-        start += sizes[i]
-        d = displacement(r, np.diff(q, axis=0))
-        if loaded:
-            d = d + corridor_risk(checker.scene, k, q)
-        ok = bool(np.all(m >= 0) and np.all(0.5 * (m[:-1] + m[1:] - d) >= 0))
-        steps = np.diff(path, axis=0)
-        duration = sum(sync_time(s, v, a) for s in steps)
-        raised = float(np.clip(-steps[:, 2], 0, None).sum())
-        peak = []
-        for s in steps:
-            d_abs = np.abs(s)
-            moving = d_abs > 1e-9
-            if not moving.any():
-                peak.append(0.0)
-                continue
-            sigma = float(np.min(v[moving] / d_abs[moving]))
-            alpha = float(np.min(a[moving] / d_abs[moving]))
-            ds = min(sigma, math.sqrt(alpha))  # peak of s' on a trapezoid over s in [0, 1]
-            speed = ds * math.hypot(abs(s[0]) * float(path[:, 1].max()), s[1], s[2])
-            peak.append(speed)
-        energy = (mass * G * raised + 0.5 * mass * float(np.sum(np.square(peak)))) / 1e6
-        scaled = steps / v
-        norms = np.linalg.norm(scaled, axis=1)
-        turn = 0.0
-        for u, w, nu, nw in zip(scaled[:-1], scaled[1:], norms[:-1], norms[1:], strict=True):
-            if nu > 1e-9 and nw > 1e-9:
-                turn += math.acos(float(np.clip(np.dot(u, w) / (nu * nw), -1, 1)))
-        penalty = max(0.0, SOFT_MARGIN - float(m.min()))
-        fitness[i] = w_t * duration + w_e * energy + w_c * penalty + w_s * turn
-        fitness[i] += 0.0 if ok else UNSAFE
-        safe[i] = ok
-    return fitness, safe
+    fitness = (
+        w_t * _durations(steps, v, a) + w_e * energy + w_c * penalty + w_s * _turning(steps, v)
+    )
+    return fitness + np.where(safe, 0.0, UNSAFE), safe
 
 
 def _seeds(problem: LegProblem, n_way: int) -> np.ndarray:
