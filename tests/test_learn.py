@@ -20,7 +20,7 @@ from liftpath.learn.config import config_from_dict, load_config
 from liftpath.learn.evaluate import run_episodes, scripted_policy, summarise
 from liftpath.learn.plots import learning_curve
 from liftpath.learn.ppo import PPO, PPOConfig
-from liftpath.learn.replay import init_replay, step_replay
+from liftpath.learn.replay import init_replay, replayed_lately, step_replay
 from liftpath.learn.runner import Curriculum
 from liftpath.learn.tensorboard import SummaryWriter, read_scalars
 from liftpath.plan.timing import axis_time, corridor_bound_time, lower_bound_time
@@ -378,9 +378,53 @@ def test_a_collision_replays_the_state_a_few_steps_before_it(c1):
     np.testing.assert_allclose(np.asarray(seen[0]), np.asarray(obs[0] + 3))
     assert int(state.t[1]) == 0  # environment 1 did not end: untouched
 
+    def lately(t):  # taught by the replay teacher at time t
+        return np.asarray(replayed_lately(replay, state.replace(t=jnp.array([t, t])), 3)).tolist()
+
+    assert lately(8) == [True, False]  # 5 steps into the replay
+    assert lately(9) == [False, False]  # 6: past the stretch in which the contact came
+
     # a replayed episode that collides at once puts its own start back, not the last episode's
     replay, *_ = step_replay(replay, key, *at(4), hit, hit, rate=0.0, lead=3)
     assert int(replay.stored[0]) == 2 and int(replay.ring.t[1]) == 3
+
+
+def test_a_replay_teacher_without_failure_replay_is_refused(tmp_path):
+    path = tmp_path / "c.yaml"
+    path.write_text("ppo: {replay_teacher: 1.0}\n")
+    with pytest.raises(LiftpathError, match="replay_teacher: must be"):
+        load_config(path)
+
+
+def test_the_replay_teacher_pulls_only_replayed_steps_towards_the_operator(c1):
+    from liftpath.learn import networks as nn
+
+    env, params = c1
+    cfg = dataclasses.replace(TINY, normalize_reward=False, failure_replay=0.5, replay_teacher=1.0)
+    ppo = PPO(cfg, env)
+    ts = ppo.init(jax.random.PRNGKey(0), params)
+    mean, log_std, _ = nn.apply(ts.nets, ts.stats, ts.obs)
+    rows = ts.obs.shape[:2]
+    zeros = jnp.zeros(rows)
+    mb = {  # no advantage and no penalty: only the cloning term moves the actor
+        "obs": ts.obs,
+        "action": mean,
+        "logp": nn.log_prob(mean, log_std, mean),
+        "mask": jnp.ones(rows, bool),
+        "adv": zeros,
+        "ret": zeros,
+        "weight": jnp.full(rows[1:], float(rows[0])),
+        "teacher": mean + 0.5,  # the operator commands more on every axis
+    }
+
+    def actor_bias_grad(replayed):
+        def loss(nets):
+            return ppo._ppo_loss(nets, ts.stats, mb | {"replayed": replayed}, -5.0)[0]
+
+        return np.asarray(jax.grad(loss)(ts.nets)["actor"][-1][1])
+
+    np.testing.assert_array_equal(actor_bias_grad(zeros), 0.0)
+    assert np.all(actor_bias_grad(jnp.ones(rows)) < 0)  # descent raises the means
 
 
 def test_the_bundled_configs_load():

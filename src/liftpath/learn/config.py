@@ -330,6 +330,14 @@ def load_config(path: str | Path | None) -> CurriculumConfig:
 def _validate_replay(p: PPOConfig, where: str) -> None:
     if not (isinstance(p.failure_replay, int | float) and 0 <= p.failure_replay < 1):
         raise LiftpathError(f"{where}.failure_replay: must be in [0, 1), not {p.failure_replay!r}")
+    teacher = p.replay_teacher
+    if not (isinstance(teacher, int | float) and teacher >= 0) or (
+        teacher and not p.failure_replay
+    ):
+        raise LiftpathError(
+            f"{where}.replay_teacher: must be a number >= 0, and 0 without failure_replay, "
+            f"not {teacher!r}"
+        )
     for name in ("failure_replay_size", "failure_replay_lead"):
         value = getattr(p, name)
         if not isinstance(value, int) or value < 1:

@@ -43,7 +43,7 @@ from liftpath.learn import operator
 from liftpath.learn.bc import BCConfig
 from liftpath.learn.gail import GAILConfig
 from liftpath.learn.lanes import LaneParams, Lanes
-from liftpath.learn.replay import FailureReplay, init_replay, step_replay
+from liftpath.learn.replay import FailureReplay, init_replay, replayed_lately, step_replay
 
 
 @dataclass(frozen=True)
@@ -107,6 +107,10 @@ class PPOConfig:
     failure_replay_lead: int = 8
     """control steps between an environment's snapshots: a replayed state lies this many to
     twice as many steps before its collision"""
+    replay_teacher: float = 0.0
+    """weight of a cloning loss towards the scripted operator with its rules for the other
+    crane (``liftpath.learn.operator``) on the first ``2 failure_replay_lead`` steps of each
+    replayed episode: a demonstrator where the policy collided (0: none, PPO alone)"""
     normalize_obs: bool = True
     """normalise observations by running mean and variance (carried from stage to stage)"""
     normalize_reward: bool = False
@@ -389,6 +393,18 @@ class PPO:
         reward = self.lanes.to_slots([o[2] for o in outs])
         return obs, tuple(o[1] for o in outs), reward, done, episode, tuple(replayed)
 
+    def _taught(self, replay: tuple, env_state: tuple, obs: chex.Array, params: object) -> dict:
+        """The scripted operator's actions (M, n, 3) and (M, n) whether each slot's step is one
+        of the first of a replayed episode (``replayed_lately``)."""
+        lead = self.cfg.failure_replay_lead
+        replayed = self.lanes.broadcast_to_slots(
+            [replayed_lately(r, s, lead) for r, s in zip(replay, env_state, strict=True)]
+        )
+        teacher = jax.vmap(operator.scripted_prior)(
+            operator.prior_constants(params.cranes), jnp.moveaxis(obs, 1, 0)
+        )
+        return {"teacher": jnp.moveaxis(teacher, 0, 1), "replayed": replayed}
+
     def _replay(self, replay: FailureReplay, key: chex.PRNGKey, out: tuple) -> tuple:
         """One lane's step with some of its ended episodes restarted by its failure replay."""
         obs, state, reward, term, trunc, info = out
@@ -449,6 +465,9 @@ class PPO:
                 expert = action
                 executed = action
             logp = nn.log_prob(mean, log_std, executed)
+            taught = {}
+            if cfg.replay_teacher > 0:
+                taught = self._taught(replay, env_state, obs, env_params)
             obs2, env_state2, reward, done, episode, replay = self._step_lanes(
                 k_step, env_state, executed, params, replay
             )
@@ -471,6 +490,7 @@ class PPO:
                     "mask": mask,
                 }
                 | ({"expert": expert} if teacher else {})
+                | taught
                 | ({"discounted": discounted} if cfg.normalize_reward else {})
             )
             return (env_state2, obs2, ret_acc, replay, key), out
@@ -592,6 +612,9 @@ class PPO:
         beyond = jnp.sum(jax.nn.relu(jnp.abs(mean) - cfg.bound_soft) ** 2, -1)
         per_crane = masked_mean(pg) + cfg.vf_coef * masked_mean(v_loss) - cfg.ent_coef * ent
         per_crane += cfg.bound_coef * masked_mean(beyond)
+        if "teacher" in mb:  # cloning the operator on the replayed episodes' steps
+            clone = jnp.sum((mean - mb["teacher"]) ** 2, -1) * mb["replayed"]
+            per_crane += cfg.replay_teacher * masked_mean(clone)
         total = jnp.sum(jnp.where(mb["weight"] > 0, per_crane, 0.0))
         aux = {
             "policy_loss": jnp.mean(masked_mean(pg)),
@@ -633,7 +656,10 @@ class PPO:
         cfg = self.cfg
         ts, traj = self._rollout(ts, env_params, jnp.float32(0.0), teacher=False)
         adv, ret = self._gae(ts, traj)
-        batch = {k: traj[k] for k in ("obs", "action", "logp", "mask")} | {"adv": adv, "ret": ret}
+        kept = ("obs", "action", "logp", "mask") + (
+            ("teacher", "replayed") if "teacher" in traj else ()
+        )
+        batch = {k: traj[k] for k in kept} | {"adv": adv, "ret": ret}
         floor = self._floor(ts.update)
         loss_fn, extra = functools.partial(self._ppo_loss, floor=floor), {}
         if "buffer" in ts.imitation and cfg.bc.strength > 0:

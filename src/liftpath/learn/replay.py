@@ -34,6 +34,8 @@ class FailureReplay:
     older: EnvState  # (M, ...) the snapshot before it
     older_obs: chex.Array  # (M, n, OBS_SIZE)
     older_valid: chex.Array  # (M,) bool: the older snapshot is of the running episode
+    replaying: chex.Array  # (M,) bool: the running episode was restarted from the ring
+    since: chex.Array  # (M,) int32 the time step it was restarted at
 
 
 def _take(tree: object, index: chex.Array) -> object:
@@ -62,7 +64,15 @@ def init_replay(state: EnvState, obs: chex.Array, size: int, devices: int = 1) -
         older=state,
         older_obs=obs,
         older_valid=jnp.zeros(obs.shape[:1], bool),
+        replaying=jnp.zeros(obs.shape[:1], bool),
+        since=jnp.zeros(obs.shape[:1], jnp.int32),
     )
+
+
+def replayed_lately(replay: FailureReplay, state: EnvState, lead: int) -> chex.Array:
+    """(M,) whether each environment runs a replayed episode and is within ``2 lead`` steps of
+    its restart: the stretch in which its collision came."""
+    return replay.replaying & (state.t - replay.since < 2 * lead)
 
 
 def step_replay(
@@ -111,5 +121,7 @@ def step_replay(
         older=older,
         older_obs=older_obs,
         older_valid=jnp.where(rotate, ~ended, replay.older_valid),
+        replaying=jnp.where(ended, use, replay.replaying),
+        since=jnp.where(use, state.t, replay.since),
     )
     return replay, state, obs
