@@ -11,6 +11,10 @@ restart from a state of the ring instead of the environment's own reset: the sam
 again, with the policy of today, until it no longer collides there. The states are whole
 (configuration, speeds, time, the task's row), so a replayed episode is the rest of a real
 one. Held-out checks never replay.
+
+With ``replay_teacher`` (``liftpath.learn.ppo``), the first ``2 lead`` steps of a replayed
+episode also clone the scripted operator's action (``replayed_lately`` marks them): a
+demonstrator where the policy collided, the arm with demonstrations.
 """
 
 from __future__ import annotations
