@@ -12,6 +12,7 @@ import pytest
 import liftpath.env as lenv
 from conftest import run_cli
 from liftpath.env.core import make_env
+from liftpath.env.observe import OBS_SIZE
 from liftpath.env.scripted import scripted_action
 from liftpath.env.tasks import random_lift_tasks
 from liftpath.errors import LiftpathError
@@ -402,12 +403,14 @@ def test_the_replay_teacher_pulls_only_replayed_steps_towards_the_operator(c1):
     env, params = c1
     cfg = dataclasses.replace(TINY, normalize_reward=False, failure_replay=0.5, replay_teacher=1.0)
     ppo = PPO(cfg, env)
-    ts = ppo.init(jax.random.PRNGKey(0), params)
-    mean, log_std, _ = nn.apply(ts.nets, ts.stats, ts.obs)
-    rows = ts.obs.shape[:2]
+    nets = nn.init_networks(jax.random.PRNGKey(0), cfg.n_nets, OBS_SIZE, cfg.hidden, -0.5, None)
+    stats = nn.init_stats(cfg.n_nets, OBS_SIZE)
+    obs = params.tasks.start_obs  # (16, n, OBS_SIZE) the pool's first observations
+    mean, log_std, _ = nn.apply(nets, stats, obs)
+    rows = obs.shape[:2]
     zeros = jnp.zeros(rows)
     mb = {  # no advantage and no penalty: only the cloning term moves the actor
-        "obs": ts.obs,
+        "obs": obs,
         "action": mean,
         "logp": nn.log_prob(mean, log_std, mean),
         "mask": jnp.ones(rows, bool),
@@ -417,14 +420,15 @@ def test_the_replay_teacher_pulls_only_replayed_steps_towards_the_operator(c1):
         "teacher": mean + 0.5,  # the operator commands more on every axis
     }
 
+    @jax.jit
     def actor_bias_grad(replayed):
         def loss(nets):
-            return ppo._ppo_loss(nets, ts.stats, mb | {"replayed": replayed}, -5.0)[0]
+            return ppo._ppo_loss(nets, stats, mb | {"replayed": replayed}, -5.0)[0]
 
-        return np.asarray(jax.grad(loss)(ts.nets)["actor"][-1][1])
+        return jax.grad(loss)(nets)["actor"][-1][1]
 
-    np.testing.assert_array_equal(actor_bias_grad(zeros), 0.0)
-    assert np.all(actor_bias_grad(jnp.ones(rows)) < 0)  # descent raises the means
+    np.testing.assert_array_equal(np.asarray(actor_bias_grad(zeros)), 0.0)
+    assert np.all(np.asarray(actor_bias_grad(jnp.ones(rows))) < 0)  # descent raises the means
 
 
 def test_the_bundled_configs_load():
