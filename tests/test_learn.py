@@ -21,7 +21,8 @@ from liftpath.learn.config import config_from_dict, load_config
 from liftpath.learn.evaluate import run_episodes, scripted_policy, summarise
 from liftpath.learn.plots import learning_curve
 from liftpath.learn.ppo import PPO, PPOConfig
-from liftpath.learn.replay import init_replay, replayed_lately, step_replay
+from liftpath.learn.replay import init_replay, replayed_lately
+from liftpath.learn.replay import step_replay as replay_step
 from liftpath.learn.runner import Curriculum
 from liftpath.learn.tensorboard import SummaryWriter, read_scalars
 from liftpath.plan.timing import axis_time, corridor_bound_time, lower_bound_time
@@ -363,6 +364,7 @@ def test_a_collision_replays_the_state_a_few_steps_before_it(c1):
     obs, start = jax.vmap(env.reset, in_axes=(0, None))(jax.random.split(key, 2), params)
     replay = init_replay(start, obs, size=4)
     never = jnp.zeros(2, bool)
+    step_replay = jax.jit(replay_step, static_argnames=("lead",))  # one compilation, not eager ops
 
     def at(t):  # both environments t steps into their episodes, marked in q and obs
         return start.replace(t=jnp.full(2, t, jnp.int32), q=start.q + t), obs + t
