@@ -22,6 +22,9 @@ from liftpath.learn.policy import bundled_folder, load_policy, save_policy
 from liftpath.plan.rl import OnnxPolicy, TrainedPolicy
 from liftpath.plan.rl import load_policy as load_plan_policy
 
+# One pytest worker runs this file: its module fixtures export a residual network (about 20 s).
+pytestmark = pytest.mark.xdist_group("export")
+
 N = 10_000
 CRANES = ("TowerCrane1", "TowerCrane2")
 

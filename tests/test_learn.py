@@ -189,7 +189,7 @@ def test_a_data_parallel_update_computes_what_one_device_computes():
         out_specs=(two._specs(ts), P()),
         check_vma=False,
     )
-    a = step(one, ts, traj, discounted)
+    a = jax.jit(partial(step, one))(ts, traj, discounted)
     b = jax.jit(spread)(ts, traj, discounted)
     leaves = zip(jax.tree_util.tree_leaves(a), jax.tree_util.tree_leaves(b), strict=True)
     for x, y in leaves:

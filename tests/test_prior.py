@@ -18,6 +18,9 @@ from liftpath.learn.evaluate import network_policy, run_episodes, scripted_polic
 from liftpath.learn.runner import Curriculum
 from liftpath.site.casestudy import case_study
 
+# One pytest worker runs this file: its module fixture builds a C2 task pool (about 18 s).
+pytestmark = pytest.mark.xdist_group("prior")
+
 EPISODES = 128
 
 

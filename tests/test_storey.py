@@ -15,6 +15,9 @@ from liftpath.report.metrics import storey_summary
 from liftpath.site.io import save_site
 from liftpath.site.model import Pose
 
+# One pytest worker runs this file and test_viewer: their session fixture plans the storey once.
+pytestmark = pytest.mark.xdist_group("storey")
+
 
 def test_each_crane_sets_its_far_side_first(site):
     _, modules = storey_modules(site, None)

@@ -41,6 +41,9 @@ from liftpath.site.casestudy import case_study
 from liftpath.viewer import export_page
 from liftpath.viewer.page import ASSETS
 
+# One pytest worker runs this file and test_storey: their session fixture plans the storey once.
+pytestmark = pytest.mark.xdist_group("storey")
+
 CHROMIUM = Path("/usr/bin/chromium")
 SCREENSHOT = Path(__file__).resolve().parents[1] / "out" / "viewer-test" / "screenshot.png"
 CHROMIUM_FLAGS = [
