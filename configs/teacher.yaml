@@ -3,8 +3,8 @@
 # replay teacher"). A fifth of the episodes that end restart from a state 16-31 steps before a
 # recent collision (failure replay), and on those episodes' first 32 steps PPO's loss gains the
 # squared distance from the network's mean action to the operator's (with its rules for the other
-# crane). Everywhere else PPO trains alone. C1 trains as the default's (the teacher brings nothing
-# there: the operator's C1 lifts are PPO's own to learn).
+# crane). Everywhere else PPO trains alone. C1 trains as the default's: the teacher answers C2's
+# collisions with the parked crane, and in C1 the default collides in under 1 % of its lifts.
 stages:
   c1: {success: 0.99, max_collision: 0.0, min_env_steps: 300000, max_env_steps: 30000000}
   c2: {success: 0.98, max_collision: 0.02, min_env_steps: 300000, max_env_steps: 30000000,
