@@ -16,7 +16,7 @@ $(STAMP): pyproject.toml constraints.txt
 demo: $(STAMP)
 	$(VENV)/bin/liftpath demo -o $(OUT)
 
-# Two pytest workers: compiling, most of the suite's time, keeps one core busy (682 s -> 490 s).
+# Two pytest workers: compiling, most of the suite's time, keeps one core busy (682 s -> 370 s).
 # Files whose module fixtures cost seconds name a group (xdist_group) that one worker runs.
 test: $(STAMP)
 	$(VENV)/bin/ruff check src tests benchmarks
