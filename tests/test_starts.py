@@ -107,3 +107,27 @@ def test_every_chunk_draws_its_own_starts_from_the_stage_pool(tmp_path):
         assert np.array_equal(qa, np.asarray(c.tasks.start_q))  # ... the same on a rerun
         kept = np.all(qb == original, (1, 2))
         assert 0 < kept.sum() < len(kept)  # drawn from the pool's own starts, not the last ones
+
+
+def test_gated_close_starts_wait_for_the_weakest_crane(tmp_path):
+    from liftpath.learn.config import CurriculumConfig
+    from liftpath.learn.runner import Curriculum, _StageRun, _weakest_crane
+
+    config = CurriculumConfig(n_tasks=16, mid_lift_starts=0.0, close_starts=1.0)
+    curriculum = Curriculum(config, tmp_path, ["c1"])
+    lanes, pools = curriculum._lanes("c1", 0, 16)
+
+    def moved(gate: float) -> float:
+        drawn = curriculum._starts("c1", lanes, pools, 0, 0, close_gate=gate)
+        pool, lane = pools.lanes[0], drawn.lanes[0]
+        changed = np.asarray(lane.tasks.start_q) != np.asarray(pool.tasks.start_q)
+        return np.any(changed, (1, 2)).mean()
+
+    assert moved(0.0) == 0.0 and moved(1.0) > 0.5
+    run = _StageRun(stage="c1", results={}, gated=True)
+    assert run.gate() == 0.0  # no check yet: no close starts
+    summary = {"success_rate": 0.5, "success_by_crane": [0.9, None]}
+    run.evals["weakest_crane"] += [_weakest_crane(summary), 0.2]
+    assert run.gate() == 0.2 and _weakest_crane(summary) == 0.9
+    assert _weakest_crane(summary | {"success_by_crane": [0.85, 0.0]}) == 0.0
+    assert _StageRun(stage="c2", results={}).gate() == 1.0  # handed a policy on: all of them

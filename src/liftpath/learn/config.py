@@ -121,6 +121,11 @@ class CurriculumConfig:
     close_starts: float = 0.25
     """fraction of the training lifts that start close to an obstacle or the other crane, empty
     (``liftpath.learn.starts``), drawn afresh for every chunk"""
+    close_starts_gated: bool = True
+    """whether, in a stage that trains a network from scratch (no policy handed on), that
+    fraction is scaled by the weakest crane's held-out success at the last check (0 until both
+    cranes' lifts succeed), so that close starts come in as the lift is learned: with all of them
+    from the start, one crane's network learned to climb out of its set-down corridor"""
     corridor_radius_from_m: float = 2.5
     """[m] the training lifts' approach-corridor radius at a stage's start, narrowing linearly to
     the site's by ``corridor_narrowed_by`` of the stage's budget (0: the site's throughout);
@@ -264,8 +269,9 @@ def _validate(c: CurriculumConfig, where: str) -> None:
     bad = [k for k, v in c.reward_changes.items() if not isinstance(v, int | float) or v != v]
     if bad:
         raise LiftpathError(f"{where}: reward_changes: {bad[0]} must be a number")
-    if not isinstance(c.shield, bool):
-        raise LiftpathError(f"{where}: shield must be true or false, not {c.shield!r}")
+    for name in ("shield", "close_starts_gated"):
+        if not isinstance(getattr(c, name), bool):
+            raise LiftpathError(f"{where}: {name} must be true or false, not {getattr(c, name)!r}")
     for name in ("mid_lift_starts", "close_starts"):
         if not 0 <= getattr(c, name) <= 1:
             raise LiftpathError(f"{where}: {name} must be in [0, 1], not {getattr(c, name)}")

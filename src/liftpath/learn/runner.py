@@ -69,7 +69,7 @@ from liftpath.learn.tensorboard import SummaryWriter
 from liftpath.shield import shielded
 
 HISTORY_KEYS = ("env_steps", "episodes", "return", "length", "success", "collision")
-EVAL_KEYS = ("env_steps", "success", "collision", "min_external", "min_internal")
+EVAL_KEYS = ("env_steps", "success", "collision", "min_external", "min_internal", "weakest_crane")
 Reporter = Callable[[dict], None]
 
 
@@ -133,12 +133,15 @@ class Curriculum:
         seed: int,
         chunk: int,
         progress: float = 0.0,
+        close_gate: float = 1.0,
     ) -> LaneParams:
         """The training lanes of one chunk: ``mid_lift_starts`` of their lifts start part-way and
-        ``close_starts`` close to trouble (``liftpath.learn.starts``), drawn afresh for every
-        chunk, in corridors that narrow as the stage's budget is spent (``progress`` in [0, 1])."""
+        ``close_starts`` times ``close_gate`` close to trouble (``liftpath.learn.starts``), drawn
+        afresh for every chunk, in corridors that narrow as the stage's budget is spent
+        (``progress`` in [0, 1])."""
         params = self._corridors(params, stage, progress)
-        fraction, close = self.config.mid_lift_starts, self.config.close_starts
+        fraction = self.config.mid_lift_starts
+        close = self.config.close_starts * close_gate
         if fraction <= 0 and close <= 0:
             return params
         keys = jax.random.split(
@@ -249,6 +252,7 @@ class Curriculum:
         key = jax.random.fold_in(jax.random.PRNGKey(cfg.seed), STAGES.index(stage))
         run = _StageRun(stage=stage, results=results, devices=devices)
         if resumed is None:
+            run.gated = cfg.close_starts_gated and carry is None
             demos, run.imitation = self._stage_demos(stage, pcfg.demo_buffer)
             run.ts = jitted.init(key, params, carry, demos)
             if pcfg.bc_updates:
@@ -266,8 +270,8 @@ class Curriculum:
         else:
             run.ts = resumed["ts"]
             meta = resumed["meta"]
-            run.chunk, run.bc_steps, run.imitation = (
-                meta[k] for k in ("chunk", "bc_steps", "imitation")
+            run.chunk, run.bc_steps, run.imitation, run.gated = (
+                meta[k] for k in ("chunk", "bc_steps", "imitation", "gated")
             )
             clock.add(meta["timing"])
             for k in HISTORY_KEYS:
@@ -284,7 +288,7 @@ class Curriculum:
         while run.chunk < max_chunks and not passed:
             with clock.measure("train_s"):
                 params = self._starts(
-                    stage, lanes, pools, task_seed, run.chunk, run.chunk / max_chunks
+                    stage, lanes, pools, task_seed, run.chunk, run.chunk / max_chunks, run.gate()
                 )
                 run.ts, metrics = jitted.chunk(run.ts, params)
                 metrics = jax.device_get(metrics)
@@ -362,6 +366,7 @@ class Curriculum:
             "collision": summary["collision_rate"],
             "min_external": _num(summary["min_external_clearance_m"]),
             "min_internal": _num(summary["min_internal_clearance_m"]),
+            "weakest_crane": _weakest_crane(summary),
         }
         for k in EVAL_KEYS:
             run.evals[k].append(figures[k])
@@ -549,6 +554,7 @@ class Curriculum:
             "timing": clock.figures(),
             "bc_steps": run.bc_steps,
             "imitation": run.imitation,
+            "gated": run.gated,
             "finished": finished,
             "results": run.results,
             "best_score": list(run.best_score),
@@ -754,6 +760,21 @@ class _StageRun:
     best_score: tuple = (-1.0,)
     best_summary: dict | None = None
     """the held-out figures of that best policy"""
+    gated: bool = False
+    """whether close starts wait for the weakest crane (``close_starts_gated``, from scratch)"""
+
+    def gate(self) -> float:
+        """The share of ``close_starts`` the next chunk draws: the weakest crane's held-out
+        success at the last check where gated (0 before any), else all of them."""
+        if not self.gated:
+            return 1.0
+        return self.evals["weakest_crane"][-1] if self.evals["weakest_crane"] else 0.0
+
+
+def _weakest_crane(summary: dict) -> float:
+    """The least success rate of a crane that has lifts in a held-out check."""
+    rates = [r for r in summary["success_by_crane"] if r is not None]
+    return min(rates, default=summary["success_rate"])
 
 
 def _num(x: float | None) -> float:
