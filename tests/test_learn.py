@@ -25,7 +25,7 @@ from liftpath.learn.replay import init_replay, replayed_lately
 from liftpath.learn.replay import step_replay as replay_step
 from liftpath.learn.runner import Curriculum
 from liftpath.learn.tensorboard import SummaryWriter, read_scalars
-from liftpath.plan.timing import axis_time, corridor_bound_time, lower_bound_time
+from liftpath.plan.timing import axis_time, corridor_bound_time, lower_bound_time, move_time
 
 TINY = PPOConfig(
     num_envs=16,
@@ -459,7 +459,7 @@ def test_evaluation_of_the_scripted_operator_matches_a_hand_computation(site):
     episodes = run_episodes(env, params, scripted_policy, params, 2)
     result = summarise(params, episodes)
     step = jax.jit(env.step_no_reset)
-    times, ratios, corridor_ratios, lifting, slewed = [], [], [], [], []
+    times, ratios, corridor_ratios, lifting, slewed, legs = [], [], [], [], [], []
     least, outside = np.inf, np.inf
     for task in range(2):
         state = lenv.core._initial_state(params, task)
@@ -471,6 +471,8 @@ def test_evaluation_of_the_scripted_operator_matches_a_hand_computation(site):
             _, state, _, term, trunc, info = step(state, scripted_action(params, state), params)
             if bool(before.loaded[k]):
                 slewed[-1] += abs(np.angle(np.exp(1j * float(state.q[k, 0] - before.q[k, 0]))))
+            elif bool(state.loaded[k]):
+                picked = float(state.t) * params.dt
             least = min(least, float(info["external_clearance"][k]))
             if not bool(info["in_corridor"][k]):
                 outside = min(outside, float(info["external_clearance"][k]))
@@ -487,6 +489,8 @@ def test_evaluation_of_the_scripted_operator_matches_a_hand_computation(site):
             crane, q[0], q[1], place, rules.corridor_height_m, rules.corridor_radius_m
         )
         times.append(t)
+        halves = move_time(crane, q[0], q[1]), move_time(crane, q[1], place)
+        legs.append((picked / halves[0], (t - picked) / halves[1]))
         ratios.append(t / bound)
         corridor_ratios.append(t / corridor)
     assert result["success_rate"] == 1.0 and result["collision_rate"] == 0.0
@@ -494,6 +498,9 @@ def test_evaluation_of_the_scripted_operator_matches_a_hand_computation(site):
     assert result["lift_time_ratio"] == pytest.approx(np.mean(ratios), rel=1e-5)
     assert result["corridor_time_ratio"] == pytest.approx(np.mean(corridor_ratios), rel=1e-5)
     assert 1.0 <= result["corridor_time_ratio"] < result["lift_time_ratio"]
+    assert result["pick_leg_ratio"] == pytest.approx(np.mean([x[0] for x in legs]), rel=1e-5)
+    assert result["place_leg_ratio"] == pytest.approx(np.mean([x[1] for x in legs]), rel=1e-5)
+    assert min(result["pick_leg_ratio"], result["place_leg_ratio"]) > 1.0
     np.testing.assert_allclose(episodes["loaded_slew"][[0, 1], lifting], slewed, rtol=1e-5)
     assert min(slewed) > 0.1 and result["long_way_rate"] == np.mean(np.array(slewed) > np.pi)
     assert result["success_by_crane"] == [1.0, 1.0]  # one case-study lift each
@@ -579,6 +586,8 @@ def test_evaluate_json_reports_every_metric_of_the_bundled_policies(monkeypatch,
         "mean_lift_time_s",
         "lift_time_ratio",
         "corridor_time_ratio",
+        "pick_leg_ratio",
+        "place_leg_ratio",
         "long_way_rate",
     ):
         assert key in result

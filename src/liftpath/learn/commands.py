@@ -193,6 +193,8 @@ def evaluate_command(
         ("mean lift time [s]", _num(result["mean_lift_time_s"], 1)),
         ("lift time / time-optimal bound", _num(result["lift_time_ratio"])),
         ("  / the bound with its corridors", _num(result["corridor_time_ratio"])),
+        ("  the pick-up leg / its bound", _num(result["pick_leg_ratio"])),
+        ("  the set-down leg / its bound", _num(result["place_leg_ratio"])),
         ("loaded slews the long way round", _pct(result["long_way_rate"])),
     ]
     if shield:

@@ -17,6 +17,9 @@ noise. Reported over all episodes:
   limits, no obstacles; see ``liftpath.plan.timing``);
 - ``corridor_time_ratio``: the same against ``corridor_bound_time`` (the lift's three vertical
   approaches through the environment's corridors counted too);
+- ``pick_leg_ratio`` / ``place_leg_ratio``: the same lifts' two legs apart, each against its
+  own half of ``lower_bound_time`` (start to the pick-up, ``move_time(start, pick)``; the pick-up
+  to the set-down, ``move_time(pick, place)``): where a policy's lift time goes;
 - ``long_way_rate``: the fraction of those lifts whose loaded slew turned through more than half a
   turn, where the short way round is never longer: the module went the long way round (or
   swung to and fro as far). A parked crane (C2) can make it the only way; elsewhere it is time
@@ -41,7 +44,7 @@ import numpy as np
 from liftpath.crane.kinematics import wrap_angle
 from liftpath.env.core import DualCraneEnv, _initial_state
 from liftpath.env.types import EnvParams, EnvState, unpack_task
-from liftpath.plan.timing import corridor_bound_time, lower_bound_time
+from liftpath.plan.timing import corridor_bound_time, move_time
 
 Policy = Callable[[object, chex.Array, EnvState], chex.Array]
 """(policy parameters, obs (B, n, OBS_SIZE), state (B, ...)) -> actions (B, n, 3)"""
@@ -66,6 +69,7 @@ def episode_runner(env: DualCraneEnv, policy: Policy, n_episodes: int) -> Callab
             "success": jnp.zeros((b,), bool),
             "collision": jnp.zeros((b,), bool),
             "length": jnp.zeros((b,), jnp.int32),
+            "attached_at": jnp.full((b, n), -1, jnp.int32),
             "released_at": jnp.full((b, n), -1, jnp.int32),
             "loaded_slew": jnp.zeros((b, n)),
             "min_external": jnp.full((b,), jnp.inf),
@@ -90,6 +94,9 @@ def episode_runner(env: DualCraneEnv, policy: Policy, n_episodes: int) -> Callab
                 "success": acc["success"] | (ended & info["success"]),
                 "collision": acc["collision"] | (live & info["collision"]),
                 "length": jnp.where(ended, state2.t, acc["length"]),
+                "attached_at": jnp.where(
+                    live[:, None] & info["attached"], state2.t[:, None], acc["attached_at"]
+                ),
                 "released_at": jnp.where(
                     live[:, None] & info["released"], state2.t[:, None], acc["released_at"]
                 ),
@@ -154,12 +161,17 @@ def summarise(params: EnvParams, episodes: dict[str, np.ndarray]) -> dict[str, f
         [np.asarray(params.cranes.q_min)[:, 2], np.asarray(params.cranes.q_max)[:, 2]], 1
     )
     radius, height = (float(x) for x in np.asarray(params.rules)[2:4])
-    times, ratios, corridor_ratios, long_way = [], [], [], []
+    times, ratios, corridor_ratios, long_way, legs = [], [], [], [], []
+    dt = float(params.dt)
     for e in np.flatnonzero(episodes["success"]):
         for k in np.flatnonzero(active[e]):
-            lift = float(episodes["released_at"][e, k]) * float(params.dt)
+            lift = float(episodes["released_at"][e, k]) * dt
             ends = start[e, k], pick[e, k], place[e, k]
-            bound = lower_bound_time((v_max[k], a_max[k]), *ends)
+            limits = (v_max[k], a_max[k])
+            halves = move_time(limits, ends[0], ends[1]), move_time(limits, ends[1], ends[2])
+            bound = sum(halves)  # lower_bound_time
+            picked = float(episodes["attached_at"][e, k]) * dt
+            legs.append((picked / max(halves[0], dt), (lift - picked) / max(halves[1], dt)))
             crane = SimpleNamespace(max_speed=v_max[k], max_accel=a_max[k], hook_range=hook[k])
             corridor = corridor_bound_time(crane, *ends, height, radius)
             times.append(lift)
@@ -186,6 +198,8 @@ def summarise(params: EnvParams, episodes: dict[str, np.ndarray]) -> dict[str, f
         "mean_lift_time_s": float(np.mean(times)) if times else None,
         "lift_time_ratio": float(np.mean(ratios)) if ratios else None,
         "corridor_time_ratio": float(np.mean(corridor_ratios)) if corridor_ratios else None,
+        "pick_leg_ratio": float(np.mean([x[0] for x in legs])) if legs else None,
+        "place_leg_ratio": float(np.mean([x[1] for x in legs])) if legs else None,
         "long_way_rate": float(np.mean(long_way)) if long_way else None,
         "success_by_crane": by_crane,
         "shield_interventions": int(np.sum(episodes["interventions"])),
