@@ -15,8 +15,8 @@ reward: shaped          # progress along the way in and over the site, a bounded
 mid_lift_starts: 0.5    # half the training lifts start part-way along their way (redrawn)
 close_starts: 0.25      # a quarter start close to an obstacle or the other crane: C1 97-98 % ->
                         # 99.4-99.6 % held out over three seeds (docs/training.md)
-close_starts_gated: true  # in C1 (from scratch) times the weakest crane's held-out success:
-                          # with all of them from the start, seed 1 left TowerCrane2 at 0 %
+close_starts_gated: false  # true: C1's close starts wait for both cranes to lift (seed 1's
+                           # C1 learned both cranes, seed 0's chain lost C3; docs/training.md)
 corridor_radius_from_m: 2.5   # training corridors of 2.5 m radius at first, narrowing to the site's
 corridor_narrowed_by: 0.6     # 0.5 m by 60 % of the budget (held-out lifts: always the site's)
 release_distance_from_m: 1.0  # the release tolerance d_off too, from 1 m to the cranes' 0.3 m

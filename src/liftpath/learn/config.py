@@ -121,11 +121,11 @@ class CurriculumConfig:
     close_starts: float = 0.25
     """fraction of the training lifts that start close to an obstacle or the other crane, empty
     (``liftpath.learn.starts``), drawn afresh for every chunk"""
-    close_starts_gated: bool = True
+    close_starts_gated: bool = False
     """whether, in a stage that trains a network from scratch (no policy handed on), that
     fraction is scaled by the weakest crane's held-out success at the last check (0 until both
-    cranes' lifts succeed), so that close starts come in as the lift is learned: with all of them
-    from the start, one crane's network learned to climb out of its set-down corridor"""
+    cranes' lifts succeed), so that close starts come in as the lift is learned (measured over
+    three chains and not adopted: docs/training.md, "Close starts once both cranes lift")"""
     corridor_radius_from_m: float = 2.5
     """[m] the training lifts' approach-corridor radius at a stage's start, narrowing linearly to
     the site's by ``corridor_narrowed_by`` of the stage's budget (0: the site's throughout);
