@@ -512,11 +512,12 @@ def test_evaluation_of_the_scripted_operator_matches_a_hand_computation(site):
 
 def canned_episodes(success):
     """Per-episode figures as ``evaluate.run_episodes`` gives them: episode i on task i, every one
-    100 steps long, with the successes given and no collision."""
+    100 steps long (the module attached at step 40), with the successes given and no collision."""
     n = len(success)
     return {
         "task": np.arange(n),
         "success": np.asarray(success),
+        "attached_at": np.full((n, 2), 40),
         "released_at": np.full((n, 2), 100),
         "loaded_slew": np.full((n, 2), 1.0),
         "collision": np.zeros(n, bool),
