@@ -237,10 +237,11 @@ class Curriculum:
         pcfg = cfg.stage_ppo(stage) if stage in cfg.stages else cfg.ppo
         task_seed, eval_seed, _ = self._seeds(stage)
         lanes, pools = self._lanes(stage, task_seed, cfg.n_tasks)
-        gated = cfg.close_starts_gated and carry is None and resumed is None
-        params = self._starts(stage, lanes, pools, task_seed, 0, close_gate=float(not gated))
-        eval_env, eval_params = self._env(stage, eval_seed, cfg.eval_episodes)
         devices = _devices(pcfg, lanes)
+        gated = cfg.close_starts_gated and carry is None and resumed is None
+        run = _StageRun(stage=stage, results=results, devices=devices, gated=gated)
+        params = self._starts(stage, lanes, pools, task_seed, 0, close_gate=run.gate())
+        eval_env, eval_params = self._env(stage, eval_seed, cfg.eval_episodes)
         jitted = _compiled(pcfg, lanes, eval_env, cfg.eval_episodes, cfg.updates_per_chunk, devices)
         check = functools.partial(
             self._check,
@@ -251,9 +252,7 @@ class Curriculum:
             rehearsed=self._rehearsed_checks(stage, scfg),
         )
         key = jax.random.fold_in(jax.random.PRNGKey(cfg.seed), STAGES.index(stage))
-        run = _StageRun(stage=stage, results=results, devices=devices)
         if resumed is None:
-            run.gated = gated
             demos, run.imitation = self._stage_demos(stage, pcfg.demo_buffer)
             run.ts = jitted.init(key, params, carry, demos)
             if pcfg.bc_updates:
