@@ -20,7 +20,7 @@ import jax
 
 import liftpath.env as lenv
 from env_throughput import steps_per_second
-from liftpath.env.core import _resolve_site
+from liftpath.env.factory import _resolve_site
 from liftpath.learn.evaluate import network_policy, random_policy, run_episodes, summarise
 from liftpath.learn.policy import load_policy
 from liftpath.shield import shielded

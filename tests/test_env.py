@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 import liftpath.env as lenv
-from liftpath.crane.kinematics import inverse_kinematics
 from liftpath.env.core import (
     TRAVEL_FADE_M,
     TRAVEL_NEAR_M,
@@ -22,6 +21,7 @@ from liftpath.env.core import (
 from liftpath.env.observe import OBS_ENTRIES, OTHER_FROM, OTHER_TO
 from liftpath.env.reward import PRESETS, TERMS, RewardConfig, max_step_penalty, reward_terms
 from liftpath.env.scripted import scripted_action
+from liftpath.site.reach import inverse_kinematics
 from liftpath.sweep import INTERNAL_CAP
 
 

@@ -17,23 +17,17 @@ import yaml
 from typer.testing import CliRunner
 
 from liftpath.cli import app
-from liftpath.crane.kinematics import hook_point_for, inverse_kinematics
 from liftpath.errors import LiftpathError, SiteError
 from liftpath.scene import Scene
 from liftpath.site import load_site, save_site, validate_site
 from liftpath.site.casestudy import TRUCK_BAYS, TRUCK_DECK, case_study
 from liftpath.site.cranes_auto import load_cranes_file
-from liftpath.site.ifc import (
-    ImportOptions,
-    merge_obstacles,
-    min_area_rectangle,
-    read_ifc,
-    run_worker,
-    site_from_ifc,
-)
+from liftpath.site.footprint import min_area_rectangle
+from liftpath.site.ifc import ImportOptions, merge_obstacles, read_ifc, run_worker, site_from_ifc
 from liftpath.site.ifc_export import site_to_ifc, write_site_ifc
 from liftpath.site.io import site_to_dict
 from liftpath.site.model import Obstacle, Site
+from liftpath.site.reach import hook_point_for, inverse_kinematics
 
 
 def _find_models() -> Path:

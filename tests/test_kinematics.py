@@ -8,17 +8,10 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from liftpath.crane.kinematics import (
-    capacity,
-    forward_kinematics,
-    hook_position,
-    inverse_kinematics,
-    step_motion,
-    within,
-    wrap_angle,
-)
+from liftpath.crane.kinematics import capacity, hook_position, step_motion, within, wrap_angle
 from liftpath.crane.params import crane_params
 from liftpath.errors import UnreachableError
+from liftpath.site.reach import forward_kinematics, inverse_kinematics
 
 
 @pytest.fixture(scope="module")

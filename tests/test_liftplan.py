@@ -9,7 +9,6 @@ import math
 import numpy as np
 import pytest
 
-from liftpath.crane.kinematics import forward_kinematics, hook_point_for
 from liftpath.errors import LiftpathError
 from liftpath.liftplan import (
     FORMAT,
@@ -23,6 +22,7 @@ from liftpath.liftplan import (
     scripted_plan,
 )
 from liftpath.site.casestudy import case_study
+from liftpath.site.reach import forward_kinematics, hook_point_for
 
 
 @pytest.fixture(scope="module")

@@ -5,12 +5,12 @@ import pytest
 from typer.testing import CliRunner
 
 from liftpath.cli import app
-from liftpath.crane.kinematics import forward_kinematics, hook_point_for
 from liftpath.env.observe import OBS_SIZE
 from liftpath.liftplan import load_plan
 from liftpath.plan.commands import run_method
 from liftpath.plan.lift import PlanConfig
 from liftpath.plan.methods import METHODS, MethodResult, register, standing_plan
+from liftpath.site.reach import forward_kinematics, hook_point_for
 
 
 @pytest.fixture(scope="module")

@@ -1,10 +1,10 @@
 import numpy as np
 import pytest
 
-from liftpath.crane.kinematics import hook_point_for, inverse_kinematics
 from liftpath.plan.certificate import Checker, certify_descent, certify_path
 from liftpath.plan.lift import lift_points
 from liftpath.scene import lift_scene
+from liftpath.site.reach import hook_point_for, inverse_kinematics
 
 
 @pytest.fixture(scope="module")

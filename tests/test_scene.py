@@ -5,9 +5,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from liftpath.crane.kinematics import forward_kinematics, hook_point_for, inverse_kinematics
 from liftpath.crane.parts import HOOK, JIB, LOAD, MAST, PART_NAMES, crane_boxes
 from liftpath.scene import clearance, clearance_report
+from liftpath.site.reach import forward_kinematics, hook_point_for, inverse_kinematics
 
 
 def start(site):

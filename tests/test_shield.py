@@ -10,7 +10,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from conftest import run_cli
-from liftpath.env.core import _initial_state, _task_fields, make
+from liftpath.env.core import _initial_state, _task_fields
+from liftpath.env.factory import make
 from liftpath.env.types import ShieldMemory
 from liftpath.learn.evaluate import random_policy, run_episodes, summarise
 from liftpath.shield import (

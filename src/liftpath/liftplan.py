@@ -35,19 +35,14 @@ import jax.numpy as jnp
 import jsonschema
 import numpy as np
 
-from liftpath.crane.kinematics import (
-    forward_kinematics,
-    hook_point_for,
-    inverse_kinematics,
-    step_motion,
-    wrap_angle,
-)
+from liftpath.crane.kinematics import step_motion, wrap_angle
 from liftpath.crane.params import crane_params
 from liftpath.crane.parts import PART_NAMES
 from liftpath.errors import LiftpathError
 from liftpath.files import atomic_write
 from liftpath.scene import Scene, clearance, crane_pairs, lift_scene, module_obstacle
 from liftpath.site.model import Site
+from liftpath.site.reach import forward_kinematics, hook_point_for, inverse_kinematics
 from liftpath.validation import check_format, check_schema, read_text
 
 FORMAT = "liftpath-plan/1"

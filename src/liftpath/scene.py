@@ -24,7 +24,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from liftpath.crane.kinematics import hook_point_for, hook_position
+from liftpath.crane.kinematics import hook_position
 from liftpath.crane.params import CraneParams, crane_params
 from liftpath.crane.parts import (
     HANGING_PARTS,
@@ -38,6 +38,7 @@ from liftpath.crane.parts import (
 )
 from liftpath.geometry.kernels import ROUNDING, box_distance
 from liftpath.site.model import Obstacle, Site
+from liftpath.site.reach import hook_point_for
 
 FAR = 1.0e6
 OBSTACLE_PAD = 32

@@ -1,20 +1,18 @@
 """Tower-crane kinematics in q = (slew φ, trolley radius r, hook depth h).
 
 Hook point (the bottom of the hook block, where the slings hang) =
-``(bx + r cos φ, by + r sin φ, z_jib − h)``. Array functions take ``CraneParams`` and
-configurations of shape (n_cranes, 3) and are pure JAX; the single-crane helpers at the end take a
-``Crane`` and work in plain Python for site validation and task set-up.
+``(bx + r cos φ, by + r sin φ, z_jib − h)``. The functions take ``CraneParams`` and
+configurations of shape (n_cranes, 3) and are pure JAX. The plain-NumPy helpers for one
+``Crane`` of a site (forward and inverse kinematics, a module's hook point) are
+``liftpath.site.reach``.
 """
 
 from __future__ import annotations
 
 import chex
 import jax.numpy as jnp
-import numpy as np
 
 from liftpath.crane.params import CraneParams
-from liftpath.errors import UnreachableError
-from liftpath.site.model import Crane, Module, Pose
 
 
 def wrap_angle(angle: chex.Array) -> chex.Array:
@@ -66,38 +64,3 @@ def capacity(p: CraneParams, radius: chex.Array) -> chex.Array:
 def within(point: chex.Array, target: chex.Array, distance: chex.Array) -> chex.Array:
     """Attach/release rule: true where the hook is within ``distance`` of the target point."""
     return jnp.linalg.norm(point - target, axis=-1) <= distance
-
-
-# Single-crane helpers (plain Python, used for validation and task set-up)
-
-
-def forward_kinematics(crane: Crane, q: tuple[float, float, float]) -> np.ndarray:
-    """Hook point (3,) of one crane at configuration q."""
-    phi, r, h = q
-    bx, by = crane.base
-    return np.array([bx + r * np.cos(phi), by + r * np.sin(phi), crane.jib_height - h])
-
-
-def inverse_kinematics(crane: Crane, point: tuple[float, float, float]) -> np.ndarray:
-    """The configuration q (3,) that puts the hook at ``point``; UnreachableError if none does."""
-    x, y, z = (float(v) for v in point)
-    dx, dy = x - crane.base[0], y - crane.base[1]
-    r, h = float(np.hypot(dx, dy)), crane.jib_height - z
-    (r_min, r_max), (h_min, h_max) = crane.trolley_range, crane.hook_range
-    if not r_min - 1e-6 <= r <= r_max + 1e-6:
-        raise UnreachableError(
-            f"crane {crane.id} cannot reach ({x:.2f}, {y:.2f}, {z:.2f}): radius {r:.2f} m is "
-            f"outside its trolley range {r_min:g}-{r_max:g} m"
-        )
-    if not h_min - 1e-6 <= h <= h_max + 1e-6:
-        raise UnreachableError(
-            f"crane {crane.id} cannot reach ({x:.2f}, {y:.2f}, {z:.2f}): hook depth {h:.2f} m is "
-            f"outside its hook range {h_min:g}-{h_max:g} m"
-        )
-    return np.array([np.arctan2(dy, dx), r, h])
-
-
-def hook_point_for(crane: Crane, module: Module, pose: Pose) -> np.ndarray:
-    """Where the hook is when ``module`` hangs from ``crane`` standing at ``pose``."""
-    x, y, z = pose.position
-    return np.array([x, y, z + module.size[2] + crane.geometry.rigging_height])

@@ -16,7 +16,8 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 
-from liftpath.env.core import DualCraneEnv, make
+from liftpath.env.core import DualCraneEnv
+from liftpath.env.factory import make
 from liftpath.env.observe import OBS_SIZE
 from liftpath.env.packed import Packed, jit_packed, state_layout
 from liftpath.env.types import EnvParams, EnvState

@@ -14,7 +14,8 @@ import jax
 import numpy as np
 from pettingzoo import ParallelEnv
 
-from liftpath.env.core import DualCraneEnv, _resolve_site, make
+from liftpath.env.core import DualCraneEnv
+from liftpath.env.factory import _resolve_site, make
 from liftpath.env.gym import ACTION_SPACE, OBSERVATION_SPACE, one_array
 from liftpath.env.observe import OBS_SIZE
 from liftpath.env.packed import Packed, jit_packed, state_layout

@@ -24,10 +24,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from liftpath.crane.kinematics import hook_point_for, inverse_kinematics
 from liftpath.env.types import NO_SECTOR, TaskPool
 from liftpath.errors import LiftpathError
 from liftpath.site.model import Module, Site
+from liftpath.site.reach import hook_point_for, inverse_kinematics
 
 STAGES = ("c1", "c2", "c3")
 FAR_BOX = np.array([1.0e5, 1.0e5, 1.0e5, 0.1, 0.1, 0.1, 0.0], np.float32)

@@ -17,10 +17,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from liftpath.crane.kinematics import forward_kinematics, hook_point_for, inverse_kinematics
 from liftpath.liftplan import ClearanceTimeline, LiftPlan
 from liftpath.plan.timing import lift_bounds
 from liftpath.site.model import Site
+from liftpath.site.reach import forward_kinematics, hook_point_for, inverse_kinematics
 
 G = 9.81
 HOOK_MASS = 1000.0

@@ -155,7 +155,7 @@ def evaluate_command(
     """Evaluate policies on random lifts: success, collisions, least clearances, lift time."""
     import jax
 
-    from liftpath.env.core import _resolve_site, make
+    from liftpath.env.factory import _resolve_site, make
     from liftpath.learn.evaluate import BASELINES, baseline, evaluate, network_policy, random_policy
     from liftpath.learn.policy import load_policy
     from liftpath.shield import shielded

@@ -31,8 +31,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from liftpath.crane.params import CraneParams, crane_params
-from liftpath.env.core import DualCraneEnv, _resolve_site
+from liftpath.env.core import DualCraneEnv
 from liftpath.env.core import make_env as make_site_env
+from liftpath.env.factory import _resolve_site
 from liftpath.env.tasks import STAGES, concat_pools, on_host, random_lift_tasks
 from liftpath.env.types import pack_tasks
 from liftpath.shield import shielded

@@ -28,7 +28,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from liftpath.env.core import DualCraneEnv, _initial_state, make
+from liftpath.env.core import DualCraneEnv, _initial_state
+from liftpath.env.factory import make
 from liftpath.env.types import EnvParams, unpack_task
 from liftpath.errors import LiftpathError
 from liftpath.learn.demos import ARRAYS, SOURCES, Demos, make_demos
@@ -370,7 +371,7 @@ def _jitted_step(env: DualCraneEnv) -> Callable:
 
 def task_modules(site: object, pool: object, i: int) -> list[str | None]:
     """The module each crane lifts in task i of a pool (None: no lift), found by its pick point."""
-    from liftpath.crane.kinematics import hook_point_for
+    from liftpath.site.reach import hook_point_for
 
     out: list[str | None] = []
     for k, crane in enumerate(site.cranes):
@@ -420,7 +421,7 @@ def record_planner(
 ) -> Demos:
     """Plan ``episodes`` random lifts with a classical planner and drive each plan through the
     environment (``track_plan``); lifts the planner cannot plan are skipped and counted."""
-    from liftpath.env.core import _resolve_site
+    from liftpath.env.factory import _resolve_site
     from liftpath.plan.commands import run_method
     from liftpath.plan.lift import PlanConfig
 

@@ -39,7 +39,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from liftpath.env.core import DualCraneEnv, _resolve_site, make
+from liftpath.env.core import DualCraneEnv
+from liftpath.env.factory import _resolve_site, make
 from liftpath.env.reward import PRESETS, RewardConfig
 from liftpath.env.tasks import STAGES
 from liftpath.errors import LiftpathError

@@ -25,7 +25,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from liftpath.crane.kinematics import hook_point_for, inverse_kinematics
 from liftpath.plan.certificate import (
     Certificate,
     Checker,
@@ -37,6 +36,7 @@ from liftpath.plan.certificate import (
 from liftpath.plan.smooth import approach_half, smooth_half
 from liftpath.plan.timing import Chain, concat, time_path, unwrap_path, wrap
 from liftpath.site.model import Crane, Site
+from liftpath.site.reach import hook_point_for, inverse_kinematics
 
 PRE_APPROACH_M = 0.3
 """height of the load's bottom above the top of the approach corridor at pre-pick and pre-place"""

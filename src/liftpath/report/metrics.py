@@ -36,11 +36,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from liftpath.crane.kinematics import forward_kinematics, hook_point_for, inverse_kinematics
 from liftpath.liftplan import ClearanceTimeline, CraneTrack, LiftPlan, lifted_modules, sample_track
 from liftpath.plan.timing import lift_bounds
 from liftpath.scene import Scene
 from liftpath.site.model import Crane, Site
+from liftpath.site.reach import forward_kinematics, hook_point_for, inverse_kinematics
 
 G = 9.80665
 """standard gravity [m/s²]"""

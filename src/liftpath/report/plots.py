@@ -24,10 +24,10 @@ from matplotlib.patches import Circle, Patch, Polygon
 from matplotlib.ticker import FuncFormatter, NullFormatter
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-from liftpath.crane.kinematics import hook_point_for
 from liftpath.liftplan import ClearanceTimeline, CraneTrack, LiftPlan, lifted_modules
 from liftpath.report.metrics import hook_points, lift_span, storey_cycles
 from liftpath.site.model import Module, Obstacle, Pose, Site
+from liftpath.site.reach import hook_point_for
 
 CRANE_COLOURS = ("#e09a00", "#d2451b", "#1e88e5", "#8e24aa")
 """the viewer's crane colours (TC1 amber, slightly darker on white paper, TC2 orange-red, ...)"""

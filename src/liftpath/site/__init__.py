@@ -1,7 +1,7 @@
 """The site model, its files, their validation and the embedded case study.
 
-The model is imported eagerly; the file functions load on first use, because validating a site
-needs the crane kinematics, which themselves build on the model.
+The model is imported eagerly; the file functions load on first use, so that importing the model
+does not bring in JSON Schema and YAML.
 """
 
 from importlib import import_module

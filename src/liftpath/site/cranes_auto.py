@@ -93,7 +93,7 @@ def make_crane(
 
 
 def _frame(footprint: np.ndarray) -> tuple[np.ndarray, float, float, float]:
-    from liftpath.site.ifc import min_area_rectangle
+    from liftpath.site.footprint import min_area_rectangle
 
     (cx, cy), (su, sv), yaw = min_area_rectangle(footprint)
     if sv > su:

@@ -12,9 +12,9 @@ import itertools
 import math
 from collections import Counter
 
-from liftpath.crane.kinematics import hook_point_for, inverse_kinematics
 from liftpath.errors import SiteError, UnreachableError
 from liftpath.site.model import Crane, Site
+from liftpath.site.reach import hook_point_for, inverse_kinematics
 
 
 def validate_site(site: Site) -> Site:

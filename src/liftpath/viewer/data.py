@@ -13,7 +13,6 @@ from typing import Any
 import numpy as np
 
 from liftpath import __version__
-from liftpath.crane.kinematics import hook_point_for
 from liftpath.crane.params import GEOMETRY_FIELDS
 from liftpath.crane.parts import HOOK_HALF_WIDTH, PART_NAMES, ROPE_HALF_WIDTH
 from liftpath.liftplan import (
@@ -24,6 +23,7 @@ from liftpath.liftplan import (
     timeline_to_dict,
 )
 from liftpath.site.model import Pose, Site
+from liftpath.site.reach import hook_point_for
 
 VIEWER_FORMAT = "liftpath-viewer/1"
 
