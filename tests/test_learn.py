@@ -11,6 +11,7 @@ import pytest
 
 import liftpath.env as lenv
 from conftest import run_cli
+from liftpath.crane.motion import axis_time, corridor_bound_time, lower_bound_time, move_time
 from liftpath.env.core import make_env
 from liftpath.env.observe import OBS_SIZE
 from liftpath.env.scripted import scripted_action
@@ -25,7 +26,6 @@ from liftpath.learn.replay import init_replay, replayed_lately
 from liftpath.learn.replay import step_replay as replay_step
 from liftpath.learn.runner import Curriculum
 from liftpath.learn.tensorboard import SummaryWriter, read_scalars
-from liftpath.plan.timing import axis_time, corridor_bound_time, lower_bound_time, move_time
 
 TINY = PPOConfig(
     num_envs=16,

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from liftpath.crane.motion import wrap
 from liftpath.plan.certificate import (
     Certificate,
     Checker,
@@ -10,7 +11,7 @@ from liftpath.plan.certificate import (
     certify_path,
 )
 from liftpath.plan.smooth import MIN_BLEND_S, blended, time_optimal
-from liftpath.plan.timing import time_path, unwrap_path, wrap
+from liftpath.plan.timing import time_path, unwrap_path
 from liftpath.scene import lift_scene
 
 

@@ -5,15 +5,15 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from liftpath.plan.timing import (
+from liftpath.crane.motion import (
     axis_time_between,
     corridor_bound_time,
     lower_bound_time,
     move_time,
     sync_time,
-    time_path,
     trapezoid_time,
 )
+from liftpath.plan.timing import time_path
 
 
 def test_a_short_move_is_a_triangle_and_a_long_one_a_trapezoid():

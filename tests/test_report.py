@@ -14,6 +14,7 @@ import pytest
 
 from conftest import with_shield_flags
 from liftpath.cli import main
+from liftpath.crane.motion import corridor_bound_time, lower_bound_time
 from liftpath.liftplan import (
     ClearanceTimeline,
     CraneTrack,
@@ -24,7 +25,6 @@ from liftpath.liftplan import (
     scene_for_plan,
     scripted_plan,
 )
-from liftpath.plan.timing import corridor_bound_time, lower_bound_time
 from liftpath.report import build_report
 from liftpath.report.html import summary_table
 from liftpath.report.metrics import (

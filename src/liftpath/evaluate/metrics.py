@@ -17,8 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from liftpath.crane.motion import lift_bounds
 from liftpath.liftplan import ClearanceTimeline, LiftPlan
-from liftpath.plan.timing import lift_bounds
 from liftpath.site.model import Site
 from liftpath.site.reach import forward_kinematics, hook_point_for, inverse_kinematics
 

@@ -42,9 +42,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from liftpath.crane.kinematics import wrap_angle
+from liftpath.crane.motion import corridor_bound_time, move_time
 from liftpath.env.core import DualCraneEnv, _initial_state
 from liftpath.env.types import EnvParams, EnvState, unpack_task
-from liftpath.plan.timing import corridor_bound_time, move_time
 
 Policy = Callable[[object, chex.Array, EnvState], chex.Array]
 """(policy parameters, obs (B, n, OBS_SIZE), state (B, ...)) -> actions (B, n, 3)"""

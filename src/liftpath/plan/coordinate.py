@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from liftpath.crane.motion import lower_bound_time
 from liftpath.liftplan import CraneTrack, Event, LiftPlan, clearance_timeline, scene_for_plan
 from liftpath.plan.certificate import (
     Checker,
@@ -34,9 +35,9 @@ from liftpath.plan.certificate import (
     reach_radius,
 )
 from liftpath.plan.lift import LegPlanner, LiftResult, PlanConfig, lift_points, plan_lift
-from liftpath.plan.timing import Trajectory, lower_bound_time
+from liftpath.plan.timing import Trajectory
 from liftpath.scene import Scene, lift_scene, module_obstacle
-from liftpath.site.model import Site
+from liftpath.site.model import Crane, Site
 
 
 def _checkers(
@@ -251,7 +252,6 @@ def to_lift_plan(site: Site, results: list[LiftResult], method: str, dt: float =
                 events=(Event("pick", r.t_pick, r.module), Event("release", r.t_release, r.module)),
             )
         )
-    from liftpath.plan.methods import standing_track
 
     moving = {r.crane for r in results}
     t_all = np.unique(np.concatenate([tr.t for tr in tracks]))
@@ -272,3 +272,15 @@ def verify(site: Site, plan: LiftPlan) -> str:
         _, i = np.argwhere(~timeline.internal_ok)[0]
         return f"clearance timeline: cranes closer than the rule at t={timeline.t[i]:.1f} s"
     return ""
+
+
+def standing_track(crane: Crane, module: str | None, t: np.ndarray) -> CraneTrack:
+    """A crane standing at its start at times t."""
+    return CraneTrack(
+        crane=crane.id,
+        module=module,
+        t=np.asarray(t, float),
+        q=np.repeat(np.asarray([crane.start], float), len(t), 0),
+        action=np.zeros((len(t), 3)),
+        loaded=np.zeros(len(t), bool),
+    )

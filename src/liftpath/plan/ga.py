@@ -28,9 +28,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from liftpath.crane.motion import wrap
 from liftpath.plan.certificate import corridor_risk, displacement, reach_radius
 from liftpath.plan.lift import LegProblem
-from liftpath.plan.timing import wrap
 
 G = 9.81
 UNSAFE = 1.0e4

@@ -19,6 +19,7 @@ import time
 
 import numpy as np
 
+from liftpath.crane.motion import lower_bound_time, sync_limits, trapezoid_time, wrap
 from liftpath.plan.certificate import (
     Checker,
     certify_descent,
@@ -32,15 +33,7 @@ from liftpath.plan.coordinate import Outcome, _timed_samples, to_lift_plan, veri
 from liftpath.plan.lift import LiftResult, PlanConfig, hook_length, lift_points
 from liftpath.plan.rrt import seeded_ompl, trolley_hook_space
 from liftpath.plan.smooth import CraneView, blended, half_segment, time_optimal
-from liftpath.plan.timing import (
-    Chain,
-    Trajectory,
-    lower_bound_time,
-    sync_limits,
-    time_path,
-    trapezoid_time,
-    wrap,
-)
+from liftpath.plan.timing import Chain, Trajectory, time_path
 from liftpath.scene import lift_scene, module_obstacle
 from liftpath.site.model import Site
 

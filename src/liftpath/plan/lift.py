@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from liftpath.crane.motion import wrap
 from liftpath.plan.certificate import (
     Certificate,
     Checker,
@@ -34,7 +35,7 @@ from liftpath.plan.certificate import (
     certify_segments,
 )
 from liftpath.plan.smooth import approach_half, smooth_half
-from liftpath.plan.timing import Chain, concat, time_path, unwrap_path, wrap
+from liftpath.plan.timing import Chain, concat, time_path, unwrap_path
 from liftpath.site.model import Crane, Site
 from liftpath.site.reach import hook_point_for, inverse_kinematics
 

@@ -15,9 +15,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from liftpath.liftplan import CraneTrack, LiftPlan
+from liftpath.liftplan import LiftPlan
+from liftpath.plan.coordinate import plan_lifts, standing_track
 from liftpath.plan.lift import LegPlanner, PlanConfig
-from liftpath.site.model import Crane, Site
+from liftpath.site.model import Site
 
 
 @dataclass
@@ -44,18 +45,6 @@ def register(name: str) -> Callable[[Method], Method]:
     return add
 
 
-def standing_track(crane: Crane, module: str | None, t: np.ndarray) -> CraneTrack:
-    """A crane standing at its start at times t."""
-    return CraneTrack(
-        crane=crane.id,
-        module=module,
-        t=np.asarray(t, float),
-        q=np.repeat(np.asarray([crane.start], float), len(t), 0),
-        action=np.zeros((len(t), 3)),
-        loaded=np.zeros(len(t), bool),
-    )
-
-
 def standing_plan(site: Site, modules: tuple[str, ...], method: str) -> LiftPlan:
     """The plan of a failed lift: every crane stands at its start, nothing is lifted."""
     lifts = {site.module(m).crane: m for m in modules}
@@ -70,8 +59,6 @@ def _classical(
         site: Site, modules: tuple[str, ...], config: PlanConfig, options: dict
     ) -> MethodResult:
         import dataclasses
-
-        from liftpath.plan.coordinate import plan_lifts
 
         cfg = dataclasses.replace(config, **overrides) if overrides else config
         if leg_planner is None:  # the joint planner plans both cranes at once

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.interpolate import PPoly
 
-from liftpath.plan.timing import wrap
+from liftpath.crane.motion import wrap
 
 GRID_PER_S = 4.0
 """TOPP-RA grid points per second of scaled path length (a straight piece at top speed)"""

@@ -35,12 +35,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from liftpath.crane.motion import lift_bounds
 from liftpath.errors import LiftpathError
 from liftpath.liftplan import CraneTrack, Event, LiftPlan, plan_clearance
 from liftpath.plan.certificate import Checker, certify_path, certify_timed
 from liftpath.plan.coordinate import shortest_wait, timed_checker, warm_up
 from liftpath.plan.lift import LegPlanner, LiftResult, PlanConfig, lift_points, plan_lift
-from liftpath.plan.timing import Chain, Trajectory, lift_bounds, time_path
+from liftpath.plan.timing import Chain, Trajectory, time_path
 from liftpath.scene import lift_scene, module_obstacle
 from liftpath.site.model import Module, Obstacle, Site
 

@@ -36,8 +36,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from liftpath.crane.motion import lift_bounds
 from liftpath.liftplan import ClearanceTimeline, CraneTrack, LiftPlan, lifted_modules, sample_track
-from liftpath.plan.timing import lift_bounds
 from liftpath.scene import Scene
 from liftpath.site.model import Crane, Site
 from liftpath.site.reach import forward_kinematics, hook_point_for, inverse_kinematics
