@@ -16,7 +16,7 @@ import jax
 
 import liftpath.env as lenv
 from liftpath.learn.evaluate import episode_runner, network_policy, summarise
-from liftpath.learn.policy import load_policy
+from liftpath.policy.io import load_policy
 from record import machine, median_seconds, record
 
 EPISODES = 512

@@ -35,11 +35,11 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from liftpath.learn import checkpoint
 from liftpath.learn.config import DEFAULT_STAGES, config_from_dict
 from liftpath.learn.demos import save_demos
-from liftpath.learn.policy import load_policy
 from liftpath.learn.runner import Curriculum
+from liftpath.policy import checkpoint
+from liftpath.policy.io import load_policy
 from record import BENCHMARKS_MD, record
 
 ROOT = Path(__file__).resolve().parent.parent

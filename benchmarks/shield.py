@@ -22,7 +22,7 @@ import liftpath.env as lenv
 from env_throughput import steps_per_second
 from liftpath.env.factory import _resolve_site
 from liftpath.learn.evaluate import network_policy, random_policy, run_episodes, summarise
-from liftpath.learn.policy import load_policy
+from liftpath.policy.io import load_policy
 from liftpath.shield import shielded
 from record import record
 

@@ -20,7 +20,7 @@ from liftpath.env.core import (
 )
 from liftpath.env.observe import OBS_ENTRIES, OTHER_FROM, OTHER_TO
 from liftpath.env.reward import PRESETS, TERMS, RewardConfig, max_step_penalty, reward_terms
-from liftpath.env.scripted import scripted_action
+from liftpath.operator.scripted import scripted_action
 from liftpath.site.reach import inverse_kinematics
 from liftpath.sweep import INTERNAL_CAP
 

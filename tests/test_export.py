@@ -14,13 +14,13 @@ import pytest
 import liftpath.env as lenv
 from conftest import run_cli
 from liftpath.env.observe import OBS_ENTRIES, OBS_LAYOUT, OBS_SIZE
-from liftpath.env.scripted import scripted_action
-from liftpath.learn import networks as nn
-from liftpath.learn import operator
-from liftpath.learn.export import FORMAT, SIDECAR, export_onnx, sample_observations
-from liftpath.learn.policy import bundled_folder, load_policy, save_policy
+from liftpath.operator import rules as operator
+from liftpath.operator.scripted import scripted_action
 from liftpath.plan.rl import OnnxPolicy, TrainedPolicy
 from liftpath.plan.rl import load_policy as load_plan_policy
+from liftpath.policy import networks as nn
+from liftpath.policy.io import bundled_folder, load_policy, save_policy
+from liftpath.policy.onnx import FORMAT, SIDECAR, export_onnx, sample_observations
 
 # One pytest worker runs this file: its module fixtures export a residual network (about 20 s).
 pytestmark = pytest.mark.xdist_group("export")

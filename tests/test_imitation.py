@@ -12,6 +12,7 @@ import liftpath.env as lenv
 from conftest import run_cli
 from liftpath.env.observe import OBS_SIZE
 from liftpath.errors import LiftpathError
+from liftpath.evaluate.run import plan_or_none
 from liftpath.learn import gail
 from liftpath.learn.config import config_from_dict
 from liftpath.learn.demos import ARRAYS, META, load_demos, make_demos, save_demos
@@ -268,7 +269,9 @@ def test_a_stage_overrides_some_imitation_fields_and_keeps_the_others():
 def test_planner_demos_drive_the_environment_to_the_lift(site):
     # A* returns as soon as it has a certified path: the generous budget only keeps a loaded
     # machine from cutting the search short (a plan found in a hurry is long and slow)
-    demos = record_planner("c1", 1, None, "astar", budget_s=30.0, seed=0, max_steps=800)
+    demos = record_planner(
+        "c1", 1, None, plan_or_none, "astar", budget_s=30.0, seed=0, max_steps=800
+    )
     assert demos.meta["unplanned"] == 0 and demos.meta["success_rate"] == 1.0
     assert len(demos) > 50 and np.abs(demos.action).max() <= 1.0
     env, params = lenv.make(stage="c1", n_tasks=1, seed=0, max_steps=800)

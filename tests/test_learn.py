@@ -14,10 +14,8 @@ from conftest import run_cli
 from liftpath.crane.motion import axis_time, corridor_bound_time, lower_bound_time, move_time
 from liftpath.env.core import make_env
 from liftpath.env.observe import OBS_SIZE
-from liftpath.env.scripted import scripted_action
 from liftpath.env.tasks import random_lift_tasks
 from liftpath.errors import LiftpathError
-from liftpath.learn import checkpoint, operator
 from liftpath.learn.config import config_from_dict, load_config
 from liftpath.learn.evaluate import run_episodes, scripted_policy, summarise
 from liftpath.learn.plots import learning_curve
@@ -26,6 +24,9 @@ from liftpath.learn.replay import init_replay, replayed_lately
 from liftpath.learn.replay import step_replay as replay_step
 from liftpath.learn.runner import Curriculum
 from liftpath.learn.tensorboard import SummaryWriter, read_scalars
+from liftpath.operator import rules as operator
+from liftpath.operator.scripted import scripted_action
+from liftpath.policy import checkpoint
 
 TINY = PPOConfig(
     num_envs=16,
@@ -80,7 +81,7 @@ def test_the_update_step_is_traced_once(c1):
 
 def test_a_stage_takes_the_other_cranes_statistics_from_its_own_observations(c1):
     from liftpath.env.observe import OTHER_FROM, OTHER_TO
-    from liftpath.learn import networks as nn
+    from liftpath.policy import networks as nn
 
     config = dataclasses.replace(TINY, residual=False)
     env, params = c1
@@ -109,7 +110,7 @@ def test_a_stage_takes_the_other_cranes_statistics_from_its_own_observations(c1)
 
 
 def test_the_bound_penalty_brings_saturated_action_means_back_to_the_drives_range(c1):
-    from liftpath.learn import networks as nn
+    from liftpath.policy import networks as nn
 
     env, params = c1
     beyond = {}
@@ -268,9 +269,9 @@ def test_a_short_training_on_a_reaching_task_improves_the_return(site):
 
 
 def test_a_policy_of_the_earlier_observation_layout_loads_and_acts_as_it_did(tmp_path):
-    from liftpath.learn import networks as nn
-    from liftpath.learn.export import sample_observations
-    from liftpath.learn.policy import load_policy
+    from liftpath.policy import networks as nn
+    from liftpath.policy.io import load_policy
+    from liftpath.policy.onnx import sample_observations
 
     config = dataclasses.replace(TINY, residual=False)
     nets = nn.init_networks(jax.random.PRNGKey(4), 2, 37, config.hidden, -0.5)
@@ -421,7 +422,7 @@ def test_a_replay_teacher_without_failure_replay_is_refused(tmp_path):
 
 
 def test_the_replay_teacher_pulls_only_replayed_steps_towards_the_operator(c1):
-    from liftpath.learn import networks as nn
+    from liftpath.policy import networks as nn
 
     env, params = c1
     cfg = dataclasses.replace(TINY, normalize_reward=False, failure_replay=0.5, replay_teacher=1.0)
@@ -590,7 +591,7 @@ def test_the_tensorboard_writer_writes_readable_scalars(tmp_path):
 
 
 def test_evaluate_json_reports_every_metric_of_the_bundled_policies(monkeypatch, capsys):
-    from liftpath.learn.policy import bundled_folder
+    from liftpath.policy.io import bundled_folder
 
     assert (bundled_folder() / "policy.npz").exists(), "the bundled policies ship with liftpath"
     code, out, _ = run_cli(

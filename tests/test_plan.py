@@ -6,8 +6,8 @@ from typer.testing import CliRunner
 
 from liftpath.cli import app
 from liftpath.env.observe import OBS_SIZE
+from liftpath.evaluate.run import run_method
 from liftpath.liftplan import load_plan
-from liftpath.plan.commands import run_method
 from liftpath.plan.lift import PlanConfig
 from liftpath.plan.methods import METHODS, MethodResult, register, standing_plan
 from liftpath.site.reach import forward_kinematics, hook_point_for

@@ -11,11 +11,12 @@ import liftpath.env as lenv
 from liftpath.env.core import slew_reachable
 from liftpath.env.observe import OBS_SIZE
 from liftpath.env.tasks import _pool, _task
-from liftpath.learn import checkpoint, operator
-from liftpath.learn import networks as nn
 from liftpath.learn.config import config_from_dict
 from liftpath.learn.evaluate import network_policy, run_episodes, scripted_policy, summarise
 from liftpath.learn.runner import Curriculum
+from liftpath.operator import rules as operator
+from liftpath.policy import checkpoint
+from liftpath.policy import networks as nn
 from liftpath.site.casestudy import case_study
 
 # One pytest worker runs this file: its module fixture builds a C2 task pool (about 18 s).

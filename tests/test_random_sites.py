@@ -6,8 +6,8 @@ import numpy as np
 
 import liftpath.env as lenv
 from liftpath.env.core import _initial_state
-from liftpath.env.scripted import scripted_action
 from liftpath.env.sites import random_site, random_sites
+from liftpath.operator.scripted import scripted_action
 from liftpath.site import site_to_dict, validate_site
 
 

@@ -7,8 +7,8 @@ import numpy as np
 from liftpath.env import core
 from liftpath.env.core import _initial_state, _task_fields
 from liftpath.env.factory import make
-from liftpath.env.scripted import scripted_action
 from liftpath.learn.starts import CLOSE_EXTERNAL_M, CLOSE_INTERNAL_M, along_the_way
+from liftpath.operator.scripted import scripted_action
 
 
 def _starts(env, params):

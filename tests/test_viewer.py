@@ -238,7 +238,7 @@ def test_view_serves_the_page_on_localhost_and_opens_it(plan, tmp_path, monkeypa
         fetched["thread"] = threading.Thread(target=load)
         fetched["thread"].start()
 
-    monkeypatch.setattr("liftpath.viewer.command.webbrowser.open", fake_open)
+    monkeypatch.setattr("liftpath.commands.view.webbrowser.open", fake_open)
     monkeypatch.setattr(ThreadingHTTPServer, "serve_forever", lambda self: self.handle_request())
     result = runner.invoke(app, ["view", str(save_plan(plan, tmp_path / "plan.json"))])
     fetched["thread"].join(30)

@@ -17,14 +17,14 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from liftpath.commands import train as learn_commands
+from liftpath.commands.demos import demos_app
+from liftpath.commands.ifc import site_from_ifc_command
+from liftpath.commands.plan import benchmark_command, plan_command, plan_storey_command
+from liftpath.commands.report import report as report_command
+from liftpath.commands.view import view as view_command
 from liftpath.errors import LiftpathError
 from liftpath.files import atomic_write
-from liftpath.learn import commands as learn_commands
-from liftpath.learn.demo_commands import demos_app
-from liftpath.plan.commands import benchmark_command, plan_command, plan_storey_command
-from liftpath.report.commands import report as report_command
-from liftpath.site.ifc_cli import site_from_ifc_command
-from liftpath.viewer.command import view as view_command
 
 app = typer.Typer(
     help="Plan the lifting paths of tower cranes that share a modular construction site.",
@@ -231,8 +231,8 @@ def demo(
 ) -> None:
     """The main job: the case-study site, both lifts planned with the bundled policies (their
     ONNX models on onnxruntime), the plan, its report and the 3D viewer file, and a summary."""
+    from liftpath.evaluate.run import run_method
     from liftpath.liftplan import save_plan
-    from liftpath.plan.commands import run_method
     from liftpath.plan.lift import PlanConfig
     from liftpath.plan.rl import load_policy
     from liftpath.report.build import build_report, write_report

@@ -169,7 +169,7 @@ def run_benchmark(
     log: object = print,
 ) -> dict:
     """Run every method on the same tasks; the result as plain data (rows and tasks)."""
-    from liftpath.plan.commands import run_method
+    from liftpath.evaluate.run import run_method
     from liftpath.plan.lift import PlanConfig
     from liftpath.plan.methods import METHODS
     from liftpath.plan.rl import load_policy

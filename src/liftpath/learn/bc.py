@@ -23,7 +23,7 @@ import jax
 import jax.numpy as jnp
 import optax
 
-from liftpath.learn import networks as nn
+from liftpath.policy import networks as nn
 
 LOSSES = ("mse", "loglik")
 

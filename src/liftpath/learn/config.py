@@ -48,7 +48,7 @@ class StageConfig:
     """demonstrations of each crane for BC and GAIL, one entry per crane (TowerCrane1 first): an
     earlier stage of the run (its trained policy's episodes, recorded at its end), ``scripted``
     (the scripted operator in this stage), ``operator`` (the scripted operator with its rules for
-    the other crane, ``liftpath.learn.operator``), a liftpath-demos/1 file, or null (none for
+    the other crane, ``liftpath.operator.rules``), a liftpath-demos/1 file, or null (none for
     that crane); empty: no imitation in this stage"""
     corridor_radius_from_m: float | None = None
     """this stage's own ``corridor_radius_from_m`` (None: the common one)"""

@@ -216,7 +216,7 @@ def evaluate(
 
 def network_policy(theta: tuple[dict, dict], obs: chex.Array, state: EnvState) -> chex.Array:
     """The deterministic policy of trained networks; ``theta`` = (nets, observation stats)."""
-    from liftpath.learn.networks import deterministic_action
+    from liftpath.policy.networks import deterministic_action
 
     return deterministic_action(theta[0], theta[1], obs)
 
@@ -228,10 +228,10 @@ def random_policy(theta: chex.PRNGKey, obs: chex.Array, state: EnvState) -> chex
 
 
 def operator_policy(theta: dict, obs: chex.Array, state: EnvState) -> chex.Array:
-    """The scripted operator with its rules for the other crane (``liftpath.learn.operator``:
+    """The scripted operator with its rules for the other crane (``liftpath.operator.rules``:
     the residual network's prior, without a learned correction); ``theta`` = its crane limits
     (``prior_constants``)."""
-    from liftpath.learn.operator import scripted_prior
+    from liftpath.operator.rules import scripted_prior
 
     crane_obs = jnp.moveaxis(obs, -2, 0)
     return jnp.moveaxis(jax.vmap(scripted_prior)(theta, crane_obs), 0, -2)
@@ -243,15 +243,16 @@ BASELINES = ("scripted", "operator")
 
 def baseline(name: str, params: EnvParams) -> tuple[Policy, object, str]:
     """A scripted policy by name (``BASELINES``): the policy, its theta and where it lives."""
-    from liftpath.learn.operator import prior_constants
+    from liftpath.operator.rules import prior_constants
 
     if name == "scripted":
-        return scripted_policy, params, "liftpath.env.scripted"
-    return operator_policy, prior_constants(params.cranes), "liftpath.learn.operator"
+        return scripted_policy, params, "liftpath.operator.scripted"
+    return operator_policy, prior_constants(params.cranes), "liftpath.operator.rules"
 
 
 def scripted_policy(theta: EnvParams, obs: chex.Array, state: EnvState) -> chex.Array:
-    """The scripted three-phase operator (``liftpath.env.scripted``); ``theta`` = env params."""
-    from liftpath.env.scripted import scripted_action
+    """The scripted three-phase operator (``liftpath.operator.scripted``); ``theta``: the env
+    params."""
+    from liftpath.operator.scripted import scripted_action
 
     return jax.vmap(lambda s: scripted_action(theta, s))(state)

@@ -26,7 +26,7 @@ import jax.numpy as jnp
 import optax
 
 from liftpath.env.observe import OBS_SIZE
-from liftpath.learn import networks as nn
+from liftpath.policy import networks as nn
 
 
 @dataclass(frozen=True)

@@ -34,16 +34,16 @@ from jax.sharding import PartitionSpec as P
 
 from liftpath.env.core import DualCraneEnv
 from liftpath.env.observe import OBS_SIZE
-from liftpath.env.scripted import scripted_action
 from liftpath.env.types import EnvParams, EnvState, unpack_task
 from liftpath.learn import bc as bclib
 from liftpath.learn import gail as gaillib
-from liftpath.learn import networks as nn
-from liftpath.learn import operator
 from liftpath.learn.bc import BCConfig
 from liftpath.learn.gail import GAILConfig
 from liftpath.learn.lanes import LaneParams, Lanes
 from liftpath.learn.replay import FailureReplay, init_replay, replayed_lately, step_replay
+from liftpath.operator import rules as operator
+from liftpath.operator.scripted import scripted_action
+from liftpath.policy import networks as nn
 
 
 @dataclass(frozen=True)
@@ -113,7 +113,7 @@ class PPOConfig:
     twice as many steps before its collision"""
     replay_teacher: float = 0.0
     """weight of a cloning loss towards the scripted operator with its rules for the other
-    crane (``liftpath.learn.operator``) on the first ``2 failure_replay_lead`` steps of each
+    crane (``liftpath.operator.rules``) on the first ``2 failure_replay_lead`` steps of each
     replayed episode: a demonstrator where the policy collided (0: none, PPO alone)"""
     normalize_obs: bool = True
     """normalise observations by running mean and variance (carried from stage to stage)"""

@@ -1,8 +1,8 @@
 """Recording demonstrations (``liftpath-demos/1``) from three sources.
 
-- ``scripted``: the scripted operator (``liftpath.env.scripted``);
+- ``scripted``: the scripted operator (``liftpath.operator.scripted``);
 - ``operator``: the scripted operator with its rules for the other crane
-  (``liftpath.learn.operator``, the residual network's prior);
+  (``liftpath.operator.rules``, the residual network's prior);
 - ``policy``: a trained policy's deterministic action (a policy folder, or ``bundled``);
 - ``planner``: a classical planner (``astar`` by default) plans each random lift; the plan's
   q(t) is then driven through the environment by a tracking controller, so that every recorded
@@ -10,7 +10,7 @@
 
 Scripted and policy episodes run in one jitted, vmapped rollout. With ``noise`` > 0 the executed
 action is the demonstrator's plus Gaussian noise of that standard deviation (clipped to [-1, 1];
-fading out within ``liftpath.learn.operator.GATE_M`` of the target, as the policies' exploration
+fading out within ``liftpath.operator.rules.GATE_M`` of the target, as the policies' exploration
 does, so that the docking stays exact) while the recorded label stays the demonstrator's action
 (noise injection, Laskey et al. 2017, "DART"): the dataset then also shows how to recover from
 small mistakes, which is what a cloned policy needs. Only successful episodes are kept unless
@@ -29,16 +29,21 @@ import jax.numpy as jnp
 import numpy as np
 
 from liftpath.env.core import DualCraneEnv, _initial_state
-from liftpath.env.factory import make
+from liftpath.env.factory import _resolve_site, make
 from liftpath.env.types import EnvParams, unpack_task
 from liftpath.errors import LiftpathError
 from liftpath.learn.demos import ARRAYS, SOURCES, Demos, make_demos
 from liftpath.learn.evaluate import BASELINES, Policy, baseline, network_policy
-from liftpath.learn.operator import gate, prior_constants
+from liftpath.liftplan import LiftPlan
+from liftpath.operator.rules import gate, prior_constants
+from liftpath.operator.track import TRACK_GAIN, track_plan
+from liftpath.site.model import Site
 
 __all__ = ["SOURCES", "record", "record_planner", "record_rollouts", "rollout_demos"]
 Progress = Callable[[int], None]
 """called with the number of episodes just finished"""
+Planner = Callable[[Site, tuple[str, ...], str, float, int], LiftPlan | None]
+"""plans the lifts of modules on a site with a method, a budget [s] and a seed (None: it failed)"""
 BATCH = 128
 """episodes per jitted rollout"""
 
@@ -180,22 +185,26 @@ def record(
     keep_failed: bool = False,
     method: str = "astar",
     budget_s: float = 5.0,
+    planner: Planner | None = None,
     progress: Progress | None = None,
 ) -> Demos:
-    """A dataset of ``episodes`` random lifts of ``stage`` from one source (see the module)."""
+    """A dataset of ``episodes`` random lifts of ``stage`` from one source (see the module);
+    ``planner`` plans the lifts of ``source="planner"`` (see ``record_planner``)."""
     if episodes < 1:
         raise LiftpathError(f"--episodes: must be at least 1, got {episodes}")
     if not noise >= 0:
         raise LiftpathError(f"--noise: must be 0 or more, got {noise}")
     if source == "planner":
+        if planner is None:
+            raise LiftpathError("--source planner needs a planner (liftpath.evaluate.run)")
         return record_planner(
-            stage, episodes, site, method, budget_s, seed, max_steps, keep_failed, progress
+            stage, episodes, site, planner, method, budget_s, seed, max_steps, keep_failed, progress
         )
     env, params = make(site=site, stage=stage, n_tasks=episodes, seed=seed, max_steps=max_steps)
     if source in BASELINES:
         fn, theta, detail = baseline(source, params)
     elif source == "policy":
-        from liftpath.learn.policy import load_policy
+        from liftpath.policy.io import load_policy
 
         if policy is None:
             raise LiftpathError("--source policy needs --policy DIR|bundled")
@@ -222,151 +231,6 @@ def record(
 
 
 # PLANS OF THE CLASSICAL PLANNERS
-
-
-TRACK_GAIN = 0.5
-"""fraction of the position error to the plan that the tracking controller removes per step"""
-HOLD_S = 30.0
-"""[s] how far past its pick (release) time the plan's clock looks for the crane after an event"""
-MAX_LAG_S = 0.3
-"""[s] the plan's clock stops while any axis is further than this (at its top speed) from the
-plan: the crane then catches up on the plan's path instead of cutting a corner off it"""
-
-
-@dataclasses.dataclass
-class _PlanClock:
-    """One crane's plan as arrays on its own clock, and where the crane is on it."""
-
-    t: np.ndarray  # (T,) time stamps [s]
-    q: np.ndarray  # (T, 3) slew unwrapped [rad], trolley [m], hook depth [m]
-    v: np.ndarray  # (T, 3) velocities [rad/s, m/s, m/s]
-    t_pick: float
-    t_release: float
-    now: float = 0.0
-    picked: bool = False
-
-    def at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        q = np.array([np.interp(t, self.t, self.q[:, a]) for a in range(3)])
-        v = np.array([np.interp(t, self.t, self.v[:, a]) for a in range(3)])
-        return q, v
-
-    def nearest_after(self, t0: float, q: np.ndarray, scale: np.ndarray) -> float:
-        """The time at or after t0 (within HOLD_S) where the plan passes closest to q."""
-        window = (self.t >= t0) & (self.t <= t0 + HOLD_S)
-        if not window.any():
-            return t0
-        d = self.q[window] - q
-        d[:, 0] = (d[:, 0] + np.pi) % (2 * np.pi) - np.pi
-        return float(self.t[window][np.argmin(np.sum((d / scale) ** 2, -1))])
-
-
-def _clock(track: object, v_max: np.ndarray) -> _PlanClock:
-    q = np.asarray(track.q, float).copy()
-    q[:, 0] = np.unwrap(q[:, 0])
-    events = {e.kind: e.t for e in track.events}
-    return _PlanClock(
-        t=np.asarray(track.t, float),
-        q=q,
-        v=np.asarray(track.action, float) * v_max,
-        t_pick=float(events["pick"]),
-        t_release=float(events["release"]),
-    )
-
-
-def track_action(
-    clock: _PlanClock, q: np.ndarray, v: np.ndarray, v_max: np.ndarray, dt: float
-) -> np.ndarray:
-    """The command that follows the plan: its velocity at the end of the step (divided by the
-    crane's top speeds) plus a correction of ``TRACK_GAIN`` of the position error expected then."""
-    q_want, v_want = clock.at(clock.now + dt)
-    q_next = q + 0.5 * (v + v_want) * dt  # where the drives would be at the plan's velocity
-    error = q_want - q_next
-    error[0] = (error[0] + np.pi) % (2 * np.pi) - np.pi
-    command = v_want + 2.0 * TRACK_GAIN * error / dt
-    return np.clip(command / v_max, -1.0, 1.0)
-
-
-def _lag(clock: _PlanClock, q: np.ndarray, v_max: np.ndarray, dt: float) -> float:
-    """[s] how far the crane is from where the last command aimed (the plan one step on), at
-    top speed."""
-    q_plan, _ = clock.at(clock.now + dt)
-    error = q_plan - q
-    error[0] = (error[0] + np.pi) % (2 * np.pi) - np.pi
-    return float(np.max(np.abs(error) / v_max))
-
-
-def _advance(
-    clock: _PlanClock,
-    dt: float,
-    events: tuple[bool, bool, bool],
-    q: np.ndarray,
-    v_max: np.ndarray,
-    scale: np.ndarray,
-) -> None:
-    """Move the plan's clock by one step unless the crane lags (``MAX_LAG_S``), synchronised with
-    the environment's events (loaded, attached, released): a pick (release) that comes early jumps
-    the clock to where the plan leaves the pick (release) point closest to the crane; one that is
-    late holds the clock at the plan's pick (release) time."""
-    loaded, attached, released = events
-    if _lag(clock, q, v_max, dt) <= MAX_LAG_S:
-        clock.now += dt
-    clock.picked |= attached
-    if attached and clock.now < clock.t_pick:
-        clock.now = clock.nearest_after(clock.t_pick, q, scale)
-    elif released and clock.now < clock.t_release:
-        clock.now = clock.nearest_after(clock.t_release, q, scale)
-    if not clock.picked and clock.now >= clock.t_pick:
-        clock.now = clock.t_pick  # waiting for the hook to attach
-    elif loaded and not released and clock.now >= clock.t_release:
-        clock.now = clock.t_release  # waiting for the release
-
-
-def track_plan(
-    env: DualCraneEnv, params: EnvParams, task: int, plan: object, site: object
-) -> tuple[dict, bool]:
-    """Drive task ``task`` of the environment along a plan; (rows per step, success). Rows:
-    ``obs``, ``action`` (the tracker's), ``working``, ``reward`` and ``shielded`` (the shield,
-    where the environment has one, changed that crane's command)."""
-    step = _jitted_step(env)
-    state = _initial_state(params, jnp.int32(task))
-    obs = params.tasks.start_obs[task]
-    t = unpack_task(state.task_row, env.n_cranes)
-    v_max = np.asarray(params.cranes.v_max, float)
-    scale = np.asarray(params.cranes.q_max, float) - np.asarray(params.cranes.q_min, float)
-    scale[:, 0] = np.pi
-    active = np.asarray(t.active)
-    ids = [c.id for c in site.cranes]
-    clocks = {k: _clock(plan.track(ids[k]), v_max[k]) for k in np.flatnonzero(active)}
-    dt = float(params.dt)
-    rows = []
-    success = False
-    for _ in range(int(params.max_steps)):
-        q, v = np.asarray(state.q, float), np.asarray(state.v, float)
-        done = np.asarray(state.done)
-        action = np.zeros((env.n_cranes, 3))
-        for k, clock in clocks.items():
-            if not done[k]:
-                action[k] = track_action(clock, q[k], v[k], v_max[k], dt)
-        working = active & ~done
-        obs2, state, reward, term, trunc, info = step(state, jnp.asarray(action), params)
-        held = info.get("shield_intervened", np.zeros(env.n_cranes, bool))
-        rows.append({"obs": np.asarray(obs), "action": action, "working": working,
-                     "reward": np.asarray(reward), "shielded": np.asarray(held)})  # fmt: skip
-        loaded = np.asarray(state.loaded)
-        for k, clock in clocks.items():
-            events = (bool(loaded[k]), bool(info["attached"][k]), bool(info["released"][k]))
-            _advance(clock, dt, events, np.asarray(state.q[k], float), v_max[k], scale[k])
-        obs = obs2
-        if bool(term) or bool(trunc):
-            success = bool(info["success"])
-            break
-    stacked = {k: np.stack([r[k] for r in rows])[:, None] for k in rows[0]}  # (T, 1, n, ...)
-    return stacked, success
-
-
-@functools.lru_cache(maxsize=4)
-def _jitted_step(env: DualCraneEnv) -> Callable:
-    return jax.jit(env.step_no_reset)
 
 
 def task_modules(site: object, pool: object, i: int) -> list[str | None]:
@@ -412,6 +276,7 @@ def record_planner(
     stage: str,
     episodes: int,
     site_file: str | None,
+    planner: Planner,
     method: str = "astar",
     budget_s: float = 5.0,
     seed: int = 0,
@@ -420,22 +285,20 @@ def record_planner(
     progress: Progress | None = None,
 ) -> Demos:
     """Plan ``episodes`` random lifts with a classical planner and drive each plan through the
-    environment (``track_plan``); lifts the planner cannot plan are skipped and counted."""
-    from liftpath.env.factory import _resolve_site
-    from liftpath.plan.commands import run_method
-    from liftpath.plan.lift import PlanConfig
+    environment (``track_plan``); lifts the planner cannot plan are skipped and counted.
 
+    ``planner(site, modules, method, budget_s, seed)`` plans the lifts
+    (``liftpath.evaluate.run.plan_or_none``; the learner does not import the planners)."""
     site = _resolve_site(site_file)
     env, params = make(site=site, stage=stage, n_tasks=episodes, seed=seed, max_steps=max_steps)
     parts, kept, successes, unplanned = [], 0, 0, 0
     for i in range(episodes):
         planning, lifting = planning_site(site, params.tasks, i, stage)
-        config = PlanConfig(budget_s=budget_s, seed=seed + i)
-        result = run_method(planning, lifting, method, config, {})
-        if not result.ok:
+        plan = planner(planning, lifting, method, budget_s, seed + i)
+        if plan is None:
             unplanned += 1
         else:
-            rows, success = track_plan(env, params, i, result.plan, site)
+            rows, success = track_plan(env, params, i, plan, site)
             successes += success
             keep = np.array([success or keep_failed])
             parts.append(_rows_of(rows, keep, kept))

@@ -45,7 +45,6 @@ from liftpath.env.reward import PRESETS, RewardConfig
 from liftpath.env.tasks import STAGES
 from liftpath.errors import LiftpathError
 from liftpath.files import atomic_write
-from liftpath.learn import checkpoint
 from liftpath.learn.config import (
     DEMO_SOURCES,
     STAGE_ORDER,
@@ -63,10 +62,11 @@ from liftpath.learn.evaluate import (
 from liftpath.learn.imitation import demo_buffer, empty_buffer
 from liftpath.learn.lanes import LaneParams, Lanes, stage_lanes
 from liftpath.learn.plots import learning_curve
-from liftpath.learn.policy import save_policy
 from liftpath.learn.ppo import PPO, PPOConfig, TrainState
 from liftpath.learn.starts import along_the_way
 from liftpath.learn.tensorboard import SummaryWriter
+from liftpath.policy import checkpoint
+from liftpath.policy.io import save_policy
 from liftpath.shield import shielded
 
 HISTORY_KEYS = ("env_steps", "episodes", "return", "length", "success", "collision")
@@ -476,7 +476,7 @@ class Curriculum:
                         f"{self.folder} to record demonstrations from (train {spec} in this run "
                         "or name a liftpath-demos/1 file)"
                     )
-                from liftpath.learn.policy import load_policy
+                from liftpath.policy.io import load_policy
 
                 nets, stats, _ = load_policy(policy)
                 self._record_stage_demos(spec, (nets, stats))

@@ -1,7 +1,7 @@
 """Plans of the classical planners driven through the anti-collision shield.
 
 A planned motion is certified before it is handed out; on site a controller tracks it. Here the
-plan's tracking controller (``liftpath.learn.record.track_plan``, the one that records planner
+plan's tracking controller (``liftpath.operator.track.track_plan``, the one that records planner
 demonstrations) drives the environment along the plan with every command through the shield
 (``liftpath.shield``), and the plan records at which time stamps the shield changed a command.
 Where the plan passes within the slow-down zone of an obstacle or the other crane the shield
@@ -23,7 +23,7 @@ def guard_plan(site: Site, modules: tuple[str, ...], plan: LiftPlan) -> LiftPlan
     control steps in which the shield changed any crane's command while tracking it)."""
     from liftpath.env import make
     from liftpath.env.tasks import case_study_tasks
-    from liftpath.learn.record import track_plan
+    from liftpath.operator.track import track_plan
     from liftpath.shield import shielded
 
     lifting = dataclasses.replace(site, current_lifts=tuple(modules))

@@ -9,8 +9,8 @@ gives them (``liftpath.env.observe``), actions (n_cranes, 3) in [-1, 1]. ``load_
   ``liftpath-policy/1``) without ONNX models, run with JAX;
 - ``bundled``: the case-study policies shipped with liftpath (``liftpath/policies``), their ONNX
   models run by onnxruntime;
-- ``scripted``: the scripted operator of ``liftpath.env.scripted`` (raise, travel, lower). It is
-  NOT a learned policy; plans and tables label it ``scripted``.
+- ``scripted``: the scripted operator of ``liftpath.operator.scripted`` (raise, travel, lower).
+  It is NOT a learned policy; plans and tables label it ``scripted``.
 
 The rollout runs ``env.step_no_reset`` from the lifts' start until every crane has set its module
 down, a rule is breached, or the time limit; the plan is the rollout at the environment's control
@@ -114,13 +114,13 @@ BUNDLED = Path(__file__).resolve().parent.parent / "policies"
 
 
 def _scripted(theta: None, params: object, state: object, obs: jax.Array) -> jax.Array:
-    from liftpath.env.scripted import scripted_action
+    from liftpath.operator.scripted import scripted_action
 
     return scripted_action(params, state)
 
 
 def _networks(theta: tuple, params: object, state: object, obs: jax.Array) -> jax.Array:
-    from liftpath.learn.networks import deterministic_action
+    from liftpath.policy.networks import deterministic_action
 
     return deterministic_action(*theta, obs)
 
@@ -156,8 +156,8 @@ class OnnxPolicy:
         from onnxruntime.capi import onnxruntime_pybind11_state as ort_errors
 
         from liftpath.env.observe import OBS_SIZE
-        from liftpath.learn.export import read_sidecar
-        from liftpath.learn.policy import CRANE_NAMES
+        from liftpath.policy.io import CRANE_NAMES
+        from liftpath.policy.onnx import read_sidecar
 
         self.meta = read_sidecar(folder, n_cranes)
         self.jax_policy = _exported_from(folder, self.meta)
@@ -193,7 +193,7 @@ def _exported_from(folder: Path, meta: dict) -> tuple | None:
     sha256 of ``policy.npz`` matches): the same policy, run by JAX in one jitted rollout."""
     import hashlib
 
-    from liftpath.learn.policy import load_policy as load_trained
+    from liftpath.policy.io import load_policy as load_trained
 
     source = folder / "policy.npz"
     want = (meta.get("source") or {}).get("sha256")
@@ -227,8 +227,8 @@ class TrainedPolicy:
     label = "rl"
 
     def __init__(self, folder: Path) -> None:
-        from liftpath.learn.networks import deterministic_action
-        from liftpath.learn.policy import load_policy as load_trained
+        from liftpath.policy.io import load_policy as load_trained
+        from liftpath.policy.networks import deterministic_action
 
         nets, stats, self.meta = load_trained(folder)
         self.jax_policy = (_networks, (nets, stats))
@@ -244,7 +244,7 @@ def load_policy(spec: str | Path, n_cranes: int) -> Policy:
     ``bundled`` and a folder with ONNX models run through onnxruntime; a ``liftpath train``
     folder (``policy.npz``) without them runs through JAX.
     """
-    from liftpath.learn.export import SIDECAR
+    from liftpath.policy.onnx import SIDECAR
 
     if str(spec) == "scripted":
         return ScriptedOperator()

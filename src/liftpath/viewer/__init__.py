@@ -1,7 +1,7 @@
 """The 3D viewer: a three.js page showing a site and a lift plan, served or exported.
 
 ``export_page(site, plan)`` returns one self-contained HTML page; ``liftpath view`` serves it on
-localhost or writes it to a file (``liftpath.viewer.command``). Importing this package is cheap:
+localhost or writes it to a file (``liftpath.commands.view``). Importing this package is cheap:
 the clearance engine loads only when a page is made.
 """
 

@@ -16,8 +16,8 @@ import jax.numpy as jnp
 from liftpath.env.observe import OBS_LAYOUT, OBS_SIZE
 from liftpath.errors import LiftpathError
 from liftpath.files import atomic_write
-from liftpath.learn import checkpoint
-from liftpath.learn import networks as nn
+from liftpath.policy import checkpoint
+from liftpath.policy import networks as nn
 
 FORMAT = "liftpath-policy/1"
 CRANE_NAMES = ("TowerCrane1", "TowerCrane2")
@@ -39,7 +39,7 @@ def save_policy(folder: str | Path, nets: dict, stats: dict, info: dict) -> Path
         "action": "clip(mean, -1, 1): slew, trolley, hoist; mean = "
         + (
             "gate(obs) * actor(normalised obs) + scripted operator with detour(obs) "
-            "(liftpath.learn.networks)"
+            "(liftpath.policy.networks)"
             if "prior" in nets
             else "actor(normalised obs)"
         ),

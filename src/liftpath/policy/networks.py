@@ -11,8 +11,8 @@ axis of size ``n_nets`` on every leaf: 2 for independent cranes (TowerCrane1, To
 the cranes share parameters.
 
 **Residual on the scripted operator** (``prior``, the baseline of ``configs/residual.yaml``): the
-mean is the action of the scripted three-phase operator (``liftpath.env.scripted``, plus its rules
-for the other crane: ``detour``, ``travel_depth``, ``clearing_radius``) computed from the
+mean is the action of the scripted three-phase operator (``liftpath.operator.scripted``, plus its
+rules for the other crane: ``detour``, ``travel_depth``, ``clearing_radius``) computed from the
 observation alone and the crane's limits, which the parameters carry under ``"prior"`` (one row per
 crane, never trained), plus the actor's output times a gate that fades it (and the exploration
 noise) out within ``GATE_M`` of the target, so the final approach stays the operator's exact
@@ -30,7 +30,7 @@ import jax
 import jax.numpy as jnp
 
 from liftpath.env.observe import OTHER_ENTRIES
-from liftpath.learn.operator import NOISE_FLOOR, gate, scripted_prior
+from liftpath.operator.rules import NOISE_FLOOR, gate, scripted_prior
 
 ACTION_SIZE = 3
 VAR_FLOOR = 1e-6

@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from liftpath.cli_args import PlanArg, PlanSiteOption, site_and_plan
+from liftpath.commands.args import PlanArg, PlanSiteOption, site_and_plan
 
 
 def view(

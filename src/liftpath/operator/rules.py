@@ -1,7 +1,7 @@
 """The scripted operator's rules as a function of one crane's observation: the residual
-policy's prior (``liftpath.learn.networks``, ``residual: true``) and the demonstrator.
+policy's prior (``liftpath.policy.networks``, ``residual: true``) and the demonstrator.
 
-``scripted_prior`` is the rule of ``liftpath.env.scripted.scripted_action`` (raise the hook to
+``scripted_prior`` is the rule of ``liftpath.operator.scripted.scripted_action`` (raise the hook to
 travel height, slew and trolley over the target, lower onto it, each axis on a braking profile)
 computed from the observation alone and the crane's limits (``prior_constants``), with two rules
 for a second crane: the slew goes the long way round when the short way would sweep through the
@@ -257,13 +257,13 @@ def gate(c: dict, obs: chex.Array) -> chex.Array:
 def scripted_prior(c: dict, obs: chex.Array) -> chex.Array:
     """The scripted operator's action (..., 3) for one crane, from its observation (..., OBS_SIZE).
 
-    Same rule as ``liftpath.env.scripted.scripted_action`` (raise the hook to travel height, slew
-    and trolley over the target, lower onto it, each axis on a braking profile), with two
+    Same rule as ``liftpath.operator.scripted.scripted_action`` (raise the hook to travel height,
+    slew and trolley over the target, lower onto it, each axis on a braking profile), with two
     additions for two cranes: the slew goes the long way round when the short way would sweep
     through the other crane (``detour``), and the upper crane carries its module under the other
     crane's jib near it (``travel_depth``).
     """
-    from liftpath.env.scripted import PLAN_TOLERANCE
+    from liftpath.operator.scripted import PLAN_TOLERANCE
 
     c = jax.tree_util.tree_map(jax.lax.stop_gradient, c)
     scale = jnp.stack([jnp.full_like(c["r_max"], jnp.pi), c["r_max"], c["h_max"]], -1)

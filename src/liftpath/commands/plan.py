@@ -44,38 +44,6 @@ def resolve_modules(site: object, modules: list[str] | None) -> tuple[str, ...]:
     return tuple(modules)
 
 
-def run_method(
-    site: object, modules: tuple[str, ...], method: str, config: object, options: dict
-) -> object:
-    """Plan with a registered method, then fill in the plan's metrics and clearance timeline."""
-    from liftpath.evaluate.metrics import plan_metrics
-    from liftpath.liftplan import clearance_timeline, scene_for_plan
-    from liftpath.plan.methods import METHODS
-
-    if method not in METHODS:
-        raise LiftpathError(f"--method: unknown method {method!r} (one of {', '.join(METHODS)})")
-    result = METHODS[method](site, modules, config, options)
-    plan = result.plan
-    if options.get("shield") and method != "rl" and result.ok:  # rl rolls out through it
-        from liftpath.plan.guard import guard_plan
-
-        plan = guard_plan(site, modules, plan)
-    timeline = clearance_timeline(scene_for_plan(site, plan), plan) if result.ok else None
-    metrics = plan.metrics | plan_metrics(site, plan, timeline)
-    metrics.update(
-        status="planned" if result.ok else "failed",
-        reason=result.reason,
-        planning_time_s=result.planning_time_s,
-        budget_s=config.budget_s,
-        lifts=result.details,
-    )
-    if result.ok and not metrics.get("rules_ok", False):  # never hand out a path through anything
-        result.ok = False
-        metrics.update(status="failed", reason="the clearance timeline breaks a rule")
-    result.plan = dataclasses.replace(plan, metrics=metrics, clearance=timeline)
-    return result
-
-
 def plan_command(
     site_file: SiteArg = None,
     method: Annotated[str, typer.Option(help="astar, rrtstar, rrtconnect, informed, ga or rl")] = (
@@ -103,6 +71,7 @@ def plan_command(
     ] = False,
 ) -> None:
     """Plan lifts with one method and write a liftpath-plan/1 lift plan (exit 1 if a lift fails)."""
+    from liftpath.evaluate.run import run_method
     from liftpath.liftplan import save_plan
     from liftpath.plan.lift import PlanConfig
 

@@ -42,6 +42,7 @@ def record_command(
     ] = False,
 ) -> None:
     """Record demonstrations: the scripted operator, a trained policy or a classical planner."""
+    from liftpath.evaluate.run import plan_or_none
     from liftpath.learn.demos import save_demos
     from liftpath.learn.record import SOURCES, record
 
@@ -76,6 +77,7 @@ def record_command(
             keep_failed=keep_failed,
             method=method,
             budget_s=budget,
+            planner=plan_or_none,
             progress=lambda n: progress.advance(task, n),
         )
     save_demos(output, demos)

@@ -105,8 +105,8 @@ def train_command(
 ) -> None:
     """Train crane policies through the curriculum C1 -> C2 -> C3 (PPO, jitted)."""
     from liftpath.learn.config import load_config, with_step_budget
-    from liftpath.learn.policy import load_policy
     from liftpath.learn.runner import Curriculum, stages_for
+    from liftpath.policy.io import load_policy
 
     console = Console(stderr=True)
     bar = _Bar(console)
@@ -157,7 +157,7 @@ def evaluate_command(
 
     from liftpath.env.factory import _resolve_site, make
     from liftpath.learn.evaluate import BASELINES, baseline, evaluate, network_policy, random_policy
-    from liftpath.learn.policy import load_policy
+    from liftpath.policy.io import load_policy
     from liftpath.shield import shielded
 
     if stage not in ("c1", "c2", "c3"):
@@ -213,7 +213,7 @@ def export_onnx_command(
     ),
 ) -> None:
     """Export a policy to ONNX: TowerCrane1.onnx, TowerCrane2.onnx and the sidecar onnx.json."""
-    from liftpath.learn.export import SIDECAR, export_onnx
+    from liftpath.policy.onnx import SIDECAR, export_onnx
 
     sidecar = export_onnx(policy, out)
     files = ", ".join(str(out / f) for f in (*sidecar["files"].values(), SIDECAR))

@@ -31,8 +31,8 @@ from liftpath.env.observe import (
 )
 from liftpath.errors import LiftpathError
 from liftpath.files import atomic_write
-from liftpath.learn import networks as nn
-from liftpath.learn.policy import CRANE_NAMES, bundled_folder, load_policy
+from liftpath.policy import networks as nn
+from liftpath.policy.io import CRANE_NAMES, bundled_folder, load_policy
 
 FORMAT = "liftpath-onnx/1"
 SIDECAR = "onnx.json"
