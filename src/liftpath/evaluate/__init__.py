@@ -1,1 +1,2 @@
-"""Plan metrics and the planner benchmark."""
+"""Plan metrics, running one planning method as the commands do (``run``), and the planner
+benchmark."""

@@ -1,8 +1,8 @@
 """Metrics of a lift plan, the same for every method (planners, RL policies, the scripted operator).
 
 Per crane: lift time (first stamp to release) and its ratios to the time-optimal lower bound
-(``plan.timing.lower_bound_time``) and to the bound that also counts the vertical approaches
-through the corridors (``plan.timing.corridor_bound_time``), hook path length, energy,
+(``crane.motion.lower_bound_time``) and to the bound that also counts the vertical approaches
+through the corridors (``crane.motion.corridor_bound_time``), hook path length, energy,
 smoothness; for the plan: duration, the least external and internal clearances from the
 clearance engine's timeline and whether every rule holds at every stamp.
 

@@ -14,7 +14,7 @@ noise. Reported over all episodes:
 - ``mean_lift_time_s``: mean time from the start to set-down, over the lifts completed in
   successful episodes (one lift per moving crane);
 - ``lift_time_ratio``: mean over those lifts of lift time / ``lower_bound_time`` (each axis at its
-  limits, no obstacles; see ``liftpath.plan.timing``);
+  limits, no obstacles; see ``liftpath.crane.motion``);
 - ``corridor_time_ratio``: the same against ``corridor_bound_time`` (the lift's three vertical
   approaches through the environment's corridors counted too);
 - ``pick_leg_ratio`` / ``place_leg_ratio``: the same lifts' two legs apart, each against its

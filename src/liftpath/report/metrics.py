@@ -4,10 +4,10 @@ Definitions (every one is computed from the plan as written, at its own time sta
 
 - **duration** [s]: from the crane's first time stamp to its set-down (its last ``release``
   event); a crane that sets nothing down counts to its last time stamp.
-- **lower bound** [s]: ``plan.timing.lower_bound_time``, the time-optimal lift with no
+- **lower bound** [s]: ``crane.motion.lower_bound_time``, the time-optimal lift with no
   obstacles: each axis at its speed and acceleration limits on a trapezoidal profile, the three
   axes in parallel, start -> pick, then pick -> place. **ratio** = duration / lower bound (1 is
-  unbeatable). **corridor bound** [s]: ``plan.timing.corridor_bound_time``, the same with the
+  unbeatable). **corridor bound** [s]: ``crane.motion.corridor_bound_time``, the same with the
   lift's vertical approaches through its corridors; **corridor ratio** = duration / it.
 - **hook path** [m]: the summed straight distances between the hook points of successive time
   stamps, over the whole track; **loaded path** [m]: the same from pick to set-down.
