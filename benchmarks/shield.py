@@ -20,7 +20,7 @@ import jax
 
 import liftpath.env as lenv
 from env_throughput import steps_per_second
-from liftpath.env.factory import _resolve_site
+from liftpath.env.factory import resolve_site
 from liftpath.learn.evaluate import network_policy, random_policy, run_episodes, summarise
 from liftpath.policy.io import load_policy
 from liftpath.shield import shielded
@@ -47,7 +47,7 @@ def row(name: str, shield: bool, m: dict) -> str:
 def main() -> None:
     quick = "--quick" in sys.argv
     n_random, n_policy = (512, 256) if quick else (10_000, 1_000)
-    site = _resolve_site(None)
+    site = resolve_site(None)
     lines = [
         "| commands | shield | episodes | success | episodes breaching a rule | least external "
         "clearance outside the corridors [m] | least internal clearance [m] | mean lift time "

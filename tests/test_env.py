@@ -137,7 +137,7 @@ def test_a_scripted_operator_completes_each_case_study_lift_in_c1(c1_case):
 
 def test_a_scripted_collision_terminates_the_episode_with_dr_c(c1_case):
     env, params = c1_case
-    site_crane = lenv.make.__globals__["_resolve_site"](None).cranes[0]
+    site_crane = lenv.resolve_site(None).cranes[0]
     state = _initial_state(params, jnp.int32(0))
     # the hook 2 m west of the core's east face at 20 m: one trolley step from hitting it
     q = inverse_kinematics(site_crane, (-8.0, 0.0, 20.0))
@@ -256,7 +256,7 @@ def test_the_auto_reset_reads_a_precompiled_task_and_checks_nothing(c3):
 def test_every_task_in_a_pool_starts_within_the_rules(c3):
     _, params = c3
     assert params.task_table.shape[0] == 32
-    assert np.all(lenv.safe_tasks(lenv.make.__globals__["_resolve_site"](None), params.tasks))
+    assert np.all(lenv.safe_tasks(lenv.resolve_site(None), params.tasks))
 
 
 def test_c1_has_one_crane_on_site_and_c2_parks_the_other():

@@ -155,14 +155,14 @@ def evaluate_command(
     """Evaluate policies on random lifts: success, collisions, least clearances, lift time."""
     import jax
 
-    from liftpath.env.factory import _resolve_site, make
+    from liftpath.env.factory import make, resolve_site
     from liftpath.learn.evaluate import BASELINES, baseline, evaluate, network_policy, random_policy
     from liftpath.policy.io import load_policy
     from liftpath.shield import shielded
 
     if stage not in ("c1", "c2", "c3"):
         raise LiftpathError(f"--stage: unknown stage {stage!r} (c1, c2 or c3)")
-    the_site = _resolve_site(None if site is None else str(site))
+    the_site = resolve_site(None if site is None else str(site))
     env, params = make(site=the_site, stage=stage, tasks=tasks, n_tasks=episodes, seed=seed)
     if shield:
         env = shielded(env, the_site, float(params.dt))

@@ -1,7 +1,7 @@
 """The dual-crane environment (functional JAX MDP) and its Gymnasium and PettingZoo wrappers."""
 
 from liftpath.env.core import DualCraneEnv, make_env, safe_tasks, slew_reachable
-from liftpath.env.factory import make
+from liftpath.env.factory import make, resolve_site
 from liftpath.env.observe import OBS_SIZE
 from liftpath.env.reward import TERMS, RewardConfig
 from liftpath.env.sites import random_site, random_sites
@@ -33,6 +33,7 @@ __all__ = [
     "random_lift_tasks",
     "random_site",
     "random_sites",
+    "resolve_site",
     "safe_tasks",
     "slew_reachable",
 ]

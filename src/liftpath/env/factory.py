@@ -1,4 +1,5 @@
-"""``make``: an environment for a site, a stage and its lifts (``make_env`` compiles it)."""
+"""``make``: an environment for a site, a stage and its lifts (``make_env`` compiles it), and
+``resolve_site``, the site every entry point accepts."""
 
 from __future__ import annotations
 
@@ -26,7 +27,7 @@ def make(
     """
     if env_id != "DualCrane-v0":
         raise LiftpathError(f"unknown environment {env_id!r} (liftpath has 'DualCrane-v0')")
-    site = _resolve_site(site)
+    site = resolve_site(site)
     if isinstance(tasks, str):
         if tasks == "random":
             tasks = random_lift_tasks(site, stage, n_tasks, seed)
@@ -37,7 +38,8 @@ def make(
     return make_env(site, tasks, **kwargs)
 
 
-def _resolve_site(site: Site | str | None) -> Site:
+def resolve_site(site: Site | str | None) -> Site:
+    """A Site as it is, a site file loaded, or the case study for None."""
     from liftpath.site.casestudy import case_study
     from liftpath.site.io import load_site
 

@@ -15,7 +15,7 @@ import numpy as np
 from pettingzoo import ParallelEnv
 
 from liftpath.env.core import DualCraneEnv
-from liftpath.env.factory import _resolve_site, make
+from liftpath.env.factory import make, resolve_site
 from liftpath.env.gym import ACTION_SPACE, OBSERVATION_SPACE, one_array
 from liftpath.env.observe import OBS_SIZE
 from liftpath.env.packed import Packed, jit_packed, state_layout
@@ -31,7 +31,7 @@ class DualCraneParallelEnv(ParallelEnv):
     def __init__(self, stage: str = "c3", site: Any = None, **kwargs: Any) -> None:
         if stage not in ("c2", "c3"):
             raise LiftpathError(f"parallel_env: stage must be c2 or c3, got {stage!r}")
-        site = _resolve_site(site)
+        site = resolve_site(site)
         self.env, self.params = make(stage=stage, site=site, **kwargs)
         self.possible_agents = [c.id for c in site.cranes]
         self.agents: list[str] = []

@@ -33,7 +33,7 @@ import numpy as np
 from liftpath.crane.params import CraneParams, crane_params
 from liftpath.env.core import DualCraneEnv
 from liftpath.env.core import make_env as make_site_env
-from liftpath.env.factory import _resolve_site
+from liftpath.env.factory import resolve_site
 from liftpath.env.tasks import STAGES, concat_pools, on_host, random_lift_tasks
 from liftpath.env.types import pack_tasks
 from liftpath.shield import shielded
@@ -159,7 +159,7 @@ def stage_lanes(
     earlier stages'), drawn and checked once as for the dual-crane environment, then split by the
     crane that lifts (see above); every command through the anti-collision shield if ``shield``
     (``liftpath.shield``)."""
-    site = _resolve_site(site)
+    site = resolve_site(site)
 
     def make_env(on: Site, pool: object, **kwargs: object) -> tuple:
         env, params = make_site_env(on, pool, **kwargs)

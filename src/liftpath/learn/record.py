@@ -29,7 +29,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from liftpath.env.core import DualCraneEnv, _initial_state
-from liftpath.env.factory import _resolve_site, make
+from liftpath.env.factory import make, resolve_site
 from liftpath.env.types import EnvParams, unpack_task
 from liftpath.errors import LiftpathError
 from liftpath.learn.demos import ARRAYS, SOURCES, Demos, make_demos
@@ -289,7 +289,7 @@ def record_planner(
 
     ``planner(site, modules, method, budget_s, seed)`` plans the lifts
     (``liftpath.evaluate.run.plan_or_none``; the learner does not import the planners)."""
-    site = _resolve_site(site_file)
+    site = resolve_site(site_file)
     env, params = make(site=site, stage=stage, n_tasks=episodes, seed=seed, max_steps=max_steps)
     parts, kept, successes, unplanned = [], 0, 0, 0
     for i in range(episodes):

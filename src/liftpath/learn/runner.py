@@ -40,7 +40,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from liftpath.env.core import DualCraneEnv
-from liftpath.env.factory import _resolve_site, make
+from liftpath.env.factory import make, resolve_site
 from liftpath.env.reward import PRESETS, RewardConfig
 from liftpath.env.tasks import STAGES
 from liftpath.errors import LiftpathError
@@ -618,7 +618,7 @@ class _EnvSpec(NamedTuple):
 @functools.lru_cache(maxsize=16)
 def _make_env(spec: _EnvSpec) -> tuple:
     """Environments are immutable: runs in one process share them."""
-    site = _resolve_site(spec.site)
+    site = resolve_site(spec.site)
     env, params = make(
         site=site,
         stage=spec.stage,
