@@ -17,7 +17,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from liftpath.commands import train as learn_commands
+from liftpath.commands import train as train_commands
 from liftpath.commands.demos import demos_app
 from liftpath.commands.ifc import site_from_ifc_command
 from liftpath.commands.plan import benchmark_command, plan_command, plan_storey_command
@@ -40,9 +40,9 @@ app.command("report")(report_command)
 app.command("plan")(plan_command)
 app.command("plan-storey")(plan_storey_command)
 app.command("benchmark")(benchmark_command)
-app.command("train")(learn_commands.train_command)
-app.command("evaluate")(learn_commands.evaluate_command)
-app.command("export-onnx")(learn_commands.export_onnx_command)
+app.command("train")(train_commands.train_command)
+app.command("evaluate")(train_commands.evaluate_command)
+app.command("export-onnx")(train_commands.export_onnx_command)
 app.add_typer(demos_app, name="demos")
 console = Console(width=max(Console().width, 120))
 
