@@ -12,9 +12,9 @@ import liftpath.env as lenv
 from liftpath.env.core import (
     TRAVEL_FADE_M,
     TRAVEL_NEAR_M,
-    _initial_state,
     _way_in,
     free_bearings,
+    initial_state,
     sector_on_short_way,
     slew_is_free,
 )
@@ -112,7 +112,7 @@ def test_vmap_over_64_environments_equals_64_single_rollouts(c3):
 
 
 def run_scripted(env, params, task, steps=600):
-    state = _initial_state(params, jnp.int32(task))
+    state = initial_state(params, jnp.int32(task))
     step = jax.jit(env.step_no_reset)
     act = jax.jit(scripted_action)
     total, events = 0.0, []
@@ -138,7 +138,7 @@ def test_a_scripted_operator_completes_each_case_study_lift_in_c1(c1_case):
 def test_a_scripted_collision_terminates_the_episode_with_dr_c(c1_case):
     env, params = c1_case
     site_crane = lenv.resolve_site(None).cranes[0]
-    state = _initial_state(params, jnp.int32(0))
+    state = initial_state(params, jnp.int32(0))
     # the hook 2 m west of the core's east face at 20 m: one trolley step from hitting it
     q = inverse_kinematics(site_crane, (-8.0, 0.0, 20.0))
     state = state.replace(q=state.q.at[0].set(jnp.asarray(q, jnp.float32)))
@@ -270,7 +270,7 @@ def test_c1_has_one_crane_on_site_and_c2_parks_the_other():
 
 def test_the_internal_clearance_is_observed_up_to_its_own_cap(c3):
     env, params = c3
-    states = jax.vmap(lambda i: _initial_state(params, i))(jnp.arange(32))
+    states = jax.vmap(lambda i: initial_state(params, i))(jnp.arange(32))
     key = jax.random.PRNGKey(3)
     lo, hi = params.cranes.q_min.at[:, 0].set(-np.pi), params.cranes.q_max.at[:, 0].set(np.pi)
     states = states.replace(q=jax.random.uniform(key, states.q.shape, minval=lo, maxval=hi))
@@ -410,7 +410,7 @@ def test_the_shaped_reward_pays_a_loaded_slew_round_the_parked_crane_not_into_it
     sector = np.asarray(t.blocked)[np.arange(24), k, 1]
     blocked = np.asarray(sector_on_short_way(jnp.asarray(sector), pick, place))
     i = int(np.flatnonzero(blocked)[0])  # a lift whose module cannot slew the short way
-    state = _initial_state(params, jnp.int32(i))
+    state = initial_state(params, jnp.int32(i))
     state = state.replace(q=t.pick_q[i], loaded=state.loaded.at[k[i]].set(True))
     short = np.sign(np.angle(np.exp(1j * (place[i] - pick[i]))))
     progress = []

@@ -124,7 +124,7 @@ def test_recorded_actions_replay_to_the_recorded_observations(case_study_c1):
         rows = demos.episode == episode
         obs, action, k = demos.obs[rows], demos.action[rows], int(demos.crane[rows][0])
         assert demos.done[rows].sum() == 1 and demos.done[rows][-1]
-        state = lenv.core._initial_state(params, episode)
+        state = lenv.core.initial_state(params, episode)
         np.testing.assert_allclose(obs[0], np.asarray(params.tasks.start_obs[episode, k]))
         for i in range(len(obs) - 1):
             out, state, *_ = step(state, jnp.zeros((2, 3)).at[k].set(action[i]), params)
@@ -276,7 +276,7 @@ def test_planner_demos_drive_the_environment_to_the_lift(site):
     assert len(demos) > 50 and np.abs(demos.action).max() <= 1.0
     env, params = lenv.make(stage="c1", n_tasks=1, seed=0, max_steps=800)
     k = int(demos.crane[0])
-    state = lenv.core._initial_state(params, 0)
+    state = lenv.core.initial_state(params, 0)
     step = jax.jit(env.step_no_reset)
     for i in range(len(demos)):  # the recorded actions replay to the recorded observations
         obs_before = demos.obs[i]

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from conftest import run_cli
-from liftpath.env.core import _initial_state, make_env
+from liftpath.env.core import initial_state, make_env
 from liftpath.env.observe import OBS_SIZE
 from liftpath.env.tasks import random_lift_tasks
 from liftpath.errors import LiftpathError
@@ -70,7 +70,7 @@ def test_a_crane_alone_steps_as_in_the_dual_crane_environment_with_the_other_abs
     np.testing.assert_allclose(one.tasks.start_obs[:, 0], dual.tasks.start_obs[rows, k], atol=1e-6)
     step_dual = jax.jit(dual_env.step_no_reset)
     step_one = jax.jit(one_env.step_no_reset)
-    s_dual, s_one = _initial_state(dual, rows[0]), _initial_state(one, 0)
+    s_dual, s_one = initial_state(dual, rows[0]), initial_state(one, 0)
     actions = jax.random.uniform(jax.random.PRNGKey(5), (40, 3), minval=-1, maxval=1)
     for a in actions:
         o_d, s_dual, r_d, term_d, _, info_d = step_dual(

@@ -484,7 +484,7 @@ def test_evaluation_of_the_scripted_operator_matches_a_hand_computation(site):
     times, ratios, corridor_ratios, lifting, slewed, legs = [], [], [], [], [], []
     least, outside = np.inf, np.inf
     for task in range(2):
-        state = lenv.core._initial_state(params, task)
+        state = lenv.core.initial_state(params, task)
         k = int(np.flatnonzero(np.asarray(params.tasks.active[task]))[0])
         slewed.append(0.0)
         lifting.append(k)

@@ -5,7 +5,7 @@ import jax.numpy as jnp
 import numpy as np
 
 import liftpath.env as lenv
-from liftpath.env.core import _initial_state
+from liftpath.env.core import initial_state
 from liftpath.env.sites import random_site, random_sites
 from liftpath.operator.scripted import scripted_action
 from liftpath.site import site_to_dict, validate_site
@@ -33,7 +33,7 @@ def test_the_scripted_operator_sets_both_modules_of_a_random_site_down():
     env, params = lenv.make(site=random_site(1), stage="c1", tasks="casestudy")
     step, act = jax.jit(env.step_no_reset), jax.jit(scripted_action)
     for task in range(2):
-        state = _initial_state(params, jnp.int32(task))
+        state = initial_state(params, jnp.int32(task))
         for _ in range(800):
             _, state, _, term, trunc, info = step(state, act(params, state), params)
             if term or trunc:

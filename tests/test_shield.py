@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from conftest import run_cli
-from liftpath.env.core import _initial_state, _task_fields
+from liftpath.env.core import initial_state, task_fields
 from liftpath.env.factory import make
 from liftpath.env.types import ShieldMemory
 from liftpath.learn.evaluate import random_policy, run_episodes, summarise
@@ -40,7 +40,7 @@ def checks(guarded):
 
     @jax.jit
     def state_at(task, along, offset, speed, loaded):
-        s = _initial_state(params, task)
+        s = initial_state(params, task)
         # somewhere on the way start -> pick -> place, nudged: near the site and the other crane
         legs = jnp.where(
             along[:, None] < 1.0,
@@ -138,7 +138,7 @@ def test_two_simulations_judge_every_option_as_its_own_whole_envelope_does(guard
 
     @jax.jit
     def compare(key):
-        first = jax.vmap(lambda i: _initial_state(params, i % 32))(jnp.arange(64))
+        first = jax.vmap(lambda i: initial_state(params, i % 32))(jnp.arange(64))
 
         def visit(s, k):
             commands = jax.random.uniform(k, (64, 2, 3), minval=-1.0, maxval=1.0)
@@ -157,8 +157,8 @@ def test_two_simulations_judge_every_option_as_its_own_whole_envelope_does(guard
 
 def test_the_cranes_alone_are_checked_against_the_other_cranes_resting_module(guarded):
     _, senv, params = guarded
-    s = _initial_state(params, jnp.int32(0))
-    module = np.asarray(_task_fields(s).module_at_pick)[1]  # on TowerCrane2's truck
+    s = initial_state(params, jnp.int32(0))
+    module = np.asarray(task_fields(s).module_at_pick)[1]  # on TowerCrane2's truck
     offset = module[:2] - np.asarray(params.cranes.base)[0]
     depth = float(params.cranes.jib_z[0]) - float(module[2])  # TowerCrane1's hook in it
     q = s.q.at[0].set(jnp.array([np.arctan2(offset[1], offset[0]), np.hypot(*offset), depth]))
@@ -182,7 +182,7 @@ def test_random_commands_collide_without_the_shield_and_never_with_it(guarded):
 
 def test_where_either_crane_could_move_alone_the_one_with_right_of_way_moves(guarded, site):
     _, senv, params = guarded
-    s = _initial_state(params, jnp.int32(0))
+    s = initial_state(params, jnp.int32(0))
     either = jnp.array([False, True, True])  # both together unsafe, each alone safe
     loaded_second = s.replace(loaded=jnp.array([False, True]))
     assert int(_choose(senv.guard, params, s, either)) == 1  # nobody loaded: crane 1 first
@@ -197,7 +197,7 @@ def test_where_either_crane_could_move_alone_the_one_with_right_of_way_moves(gua
 
 def test_when_both_cranes_stand_held_the_one_without_right_of_way_backs_off(guarded):
     _, senv, params = guarded
-    s = _initial_state(params, jnp.int32(0)).replace(loaded=jnp.array([True, False]))
+    s = initial_state(params, jnp.int32(0)).replace(loaded=jnp.array([True, False]))
     mem = ShieldMemory.fresh(2).replace(held=jnp.array([True, True]))
     asked = jnp.array([[0.5, 0.0, 0.0], [-0.4, 0.2, 0.0]])
     out = _back_off(senv.guard, params, s, mem, asked, jnp.array([True, True]))

@@ -5,15 +5,15 @@ import jax.numpy as jnp
 import numpy as np
 
 from liftpath.env import core
-from liftpath.env.core import _initial_state, _task_fields
+from liftpath.env.core import initial_state, task_fields
 from liftpath.env.factory import make
 from liftpath.learn.starts import CLOSE_EXTERNAL_M, CLOSE_INTERNAL_M, along_the_way
 from liftpath.operator.scripted import scripted_action
 
 
 def _starts(env, params):
-    states = jax.vmap(lambda i: _initial_state(params, i))(jnp.arange(params.task_table.shape[0]))
-    return states, np.asarray(jax.vmap(lambda s: _task_fields(s).active)(states))
+    states = jax.vmap(lambda i: initial_state(params, i))(jnp.arange(params.task_table.shape[0]))
+    return states, np.asarray(jax.vmap(lambda s: task_fields(s).active)(states))
 
 
 def test_moved_starts_keep_the_rules_and_carry_the_module_after_the_pick_up():
@@ -24,7 +24,7 @@ def test_moved_starts_keep_the_rules_and_carry_the_module_after_the_pick_up():
     assert loaded[active].mean() > 0.3  # three legs of five carry the module
     assert not loaded[~active].any()
     clr = jax.vmap(lambda s: env.clearance(moved, s))(states)
-    present = np.asarray(jax.vmap(lambda s: _task_fields(s).present)(states))
+    present = np.asarray(jax.vmap(lambda s: task_fields(s).present)(states))
     assert np.all(np.asarray(clr.external_ok) | ~present)
     # the stored first observations are the moved states' own
     first = jax.vmap(lambda s: env.observe(moved, s, env.clearance(moved, s))[0])(states)
@@ -40,9 +40,9 @@ def test_moved_starts_take_their_first_observations_through_make_envs_program(mo
 
     def counted(params, task):
         traces.append(task)
-        return _initial_state(params, task)
+        return initial_state(params, task)
 
-    monkeypatch.setattr(core, "_initial_state", counted)
+    monkeypatch.setattr(core, "initial_state", counted)
     moved = along_the_way(env, params, 0.5, jax.random.PRNGKey(2), close=0.5)
     assert traces == []
     assert jax.tree_util.tree_structure(moved) == jax.tree_util.tree_structure(params)

@@ -32,7 +32,7 @@ import chex
 import jax
 import jax.numpy as jnp
 
-from liftpath.env.core import DualCraneEnv, _task_fields, commanded, transition
+from liftpath.env.core import DualCraneEnv, commanded, task_fields, transition
 from liftpath.env.types import EnvParams, EnvState, ShieldMemory
 from liftpath.errors import LiftpathError
 from liftpath.site.model import SHIELD_PRIORITIES, ShieldRules, Site
@@ -128,7 +128,7 @@ def envelope(
     margin (one flag for all cranes), and each crane's least margin in it [m] (n,)."""
     cfg = env.guard
     rules, checked = _stop_zone(env, params)
-    present = _task_fields(state).present
+    present = task_fields(state).present
     cap = env.plan.cap
 
     def step(s: EnvState, k: chex.Array) -> tuple:
@@ -158,7 +158,7 @@ def _envelopes(
     """
     cfg = env.guard
     rules, checked = _stop_zone(env, params)
-    present = _task_fields(state).present
+    present = task_fields(state).present
     cap = env.plan.cap
     n = state.q.shape[0]
 

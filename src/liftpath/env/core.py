@@ -63,8 +63,8 @@ class DualCraneEnv:
     def reset(self, key: chex.PRNGKey, params: EnvParams) -> tuple[chex.Array, EnvState]:
         """Draw a task from the pool; its first observation was computed with the pool."""
         task = jax.random.randint(key, (), 0, params.task_table.shape[0])
-        state = _initial_state(params, task)
-        return _task_fields(state).start_obs, state
+        state = initial_state(params, task)
+        return task_fields(state).start_obs, state
 
     def step(
         self, key: chex.PRNGKey, state: EnvState, action: chex.Array, params: EnvParams
@@ -100,9 +100,9 @@ class DualCraneEnv:
 
     def observe(self, params: EnvParams, state: EnvState, clr: CappedClearance) -> tuple:
         """Observations (n, OBS_SIZE) and target errors (n, 3) of a state."""
-        t = _task_fields(state)
+        t = task_fields(state)
         internal, _ = _internal_per_crane(clr, state.q.shape[0])
-        error = _error(params, state)
+        error = target_error(params, state)
         goal = _target_hook(state) - hook_position(params.cranes, state.q)
         time_left = 1.0 - state.t.astype(jnp.float32) / params.max_steps
         direction = nearest_direction(clr.nearest_part, clr.nearest_obstacle)
@@ -128,23 +128,25 @@ class DualCraneEnv:
 def _cranes_in(params: EnvParams, state: EnvState) -> tuple:
     """What the clearance queries take of the cranes in a state, in their order: the cranes'
     parameters, the rules, q, loaded, present, load sizes and corridors."""
-    t = _task_fields(state)
+    t = task_fields(state)
     return (params.cranes, params.rules, state.q, state.loaded, t.present, t.load_size, t.corridors)
 
 
 def _resting(state: EnvState) -> tuple[chex.Array, chex.Array]:
     """(n, 7) each crane's module where it rests, on its truck or set down, and (n,) whether it
     rests there (not on the hook)."""
-    t = _task_fields(state)
+    t = task_fields(state)
     resting = jnp.where(state.done[:, None], t.module_at_place, t.module_at_pick)
     return resting, t.present & ~state.loaded
 
 
-def _task_fields(state: EnvState) -> TaskPool:
+def task_fields(state: EnvState) -> TaskPool:
+    """The state's task, unpacked: each crane's pick, place, start and flags."""
     return unpack_task(state.task_row, state.q.shape[0])
 
 
-def _initial_state(params: EnvParams, task: chex.Array) -> EnvState:
+def initial_state(params: EnvParams, task: chex.Array) -> EnvState:
+    """The state at the start of task ``task`` of the pool: every crane at rest at its start."""
     row = params.task_table[task]
     n = params.cranes.base.shape[0]
     t = unpack_task(row, n)
@@ -163,7 +165,7 @@ def _initial_state(params: EnvParams, task: chex.Array) -> EnvState:
 
 def _target_hook(state: EnvState) -> chex.Array:
     """(n, 3) the hook point each crane makes for: its pick-up point, then its set-down point."""
-    t = _task_fields(state)
+    t = task_fields(state)
     return jnp.where(state.loaded[:, None], t.place_hook, t.pick_hook)
 
 
@@ -231,14 +233,15 @@ def _way_in(
 
 def _leg(state: EnvState) -> tuple[chex.Array, chex.Array]:
     """(n, 3) each crane's target configuration and (n, 2) the sector blocked on its way there."""
-    t = _task_fields(state)
+    t = task_fields(state)
     loaded = state.loaded[:, None]
     sector = jnp.where(loaded, t.blocked[:, 1], t.blocked[:, 0])
     return jnp.where(loaded, t.place_q, t.pick_q), sector
 
 
-def _error(params: EnvParams, state: EnvState) -> chex.Array:
-    t = _task_fields(state)
+def target_error(params: EnvParams, state: EnvState) -> chex.Array:
+    """Each crane's configuration error to its target (n, 3), the slew wrapped."""
+    t = task_fields(state)
     target = jnp.where(state.loaded[:, None], t.place_q, t.pick_q)
     error = target - state.q
     return error.at[:, 0].set(wrap_angle(error[:, 0]))
@@ -252,7 +255,7 @@ def _internal_per_crane(clr: object, n: int) -> tuple[chex.Array, chex.Array]:
 
 def commanded(state: EnvState, action: chex.Array) -> chex.Array:
     """The command the drives obey: clipped to [-1, 1], zero for cranes without a lift."""
-    return jnp.where(_task_fields(state).active[:, None], jnp.clip(action, -1.0, 1.0), 0.0)
+    return jnp.where(task_fields(state).active[:, None], jnp.clip(action, -1.0, 1.0), 0.0)
 
 
 def transition(params: EnvParams, state: EnvState, action: chex.Array) -> tuple:
@@ -260,7 +263,7 @@ def transition(params: EnvParams, state: EnvState, action: chex.Array) -> tuple:
 
     Returns (the moved state, attached (n,), released (n,)); ``action`` as ``commanded`` gives.
     """
-    t = _task_fields(state)
+    t = task_fields(state)
     q, v = step_motion(params.cranes, state.q, state.v, action, params.dt)
     hook = hook_position(params.cranes, q)
     working = t.active & ~state.done
@@ -277,7 +280,7 @@ def transition(params: EnvParams, state: EnvState, action: chex.Array) -> tuple:
 
 
 def _step(env: DualCraneEnv, params: EnvParams, state: EnvState, action: chex.Array) -> tuple:
-    t = _task_fields(state)
+    t = task_fields(state)
     n = state.q.shape[0]
     action = commanded(state, action)
     moved, attached, released = transition(params, state, action)
@@ -409,7 +412,7 @@ def _travel_heights(site: Site, clear_z: float, load_height: float) -> chex.Arra
 @functools.partial(jax.jit, static_argnums=0)
 def _first_observations(env: DualCraneEnv, params: EnvParams) -> chex.Array:
     def first(task: chex.Array) -> chex.Array:
-        state = _initial_state(params, task)
+        state = initial_state(params, task)
         return env.observe(params, state, env.clearance(params, state))[0]
 
     return jax.vmap(first)(jnp.arange(params.task_table.shape[0]))
@@ -429,8 +432,8 @@ def safe_tasks(site: Site, tasks: TaskPool, margin: float = 1.0) -> np.ndarray:
 @functools.partial(jax.jit, static_argnums=0)
 def _safe(env: DualCraneEnv, params: EnvParams, separation: chex.Array) -> chex.Array:
     def safe(task: chex.Array) -> chex.Array:
-        state = _initial_state(params, task)
-        t = _task_fields(state)
+        state = initial_state(params, task)
+        t = task_fields(state)
         cranes = jnp.tile(jnp.arange(state.q.shape[0]), 2)  # each crane at its pick, then place
         goals = jnp.concatenate([t.pick_q, t.place_q])
         # the start, then each goal: one clearance query (each copy compiles for seconds)
@@ -518,7 +521,7 @@ def free_bearings(env: DualCraneEnv, params: EnvParams) -> chex.Array:
         return jnp.any(grid, -1)
 
     def table(task: chex.Array) -> chex.Array:
-        state = _initial_state(params, task)
+        state = initial_state(params, task)
         n = state.q.shape[0]
         return jnp.stack(
             [jnp.stack([passable(state, k, False), passable(state, k, True)]) for k in range(n)]

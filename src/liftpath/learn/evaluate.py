@@ -43,7 +43,7 @@ import numpy as np
 
 from liftpath.crane.kinematics import wrap_angle
 from liftpath.crane.motion import corridor_bound_time, move_time
-from liftpath.env.core import DualCraneEnv, _initial_state
+from liftpath.env.core import DualCraneEnv, initial_state
 from liftpath.env.types import EnvParams, EnvState, unpack_task
 
 Policy = Callable[[object, chex.Array, EnvState], chex.Array]
@@ -60,7 +60,7 @@ def episode_runner(env: DualCraneEnv, policy: Policy, n_episodes: int) -> Callab
 
     def run(theta: object, params: EnvParams) -> dict:
         tasks = jnp.arange(n_episodes) % params.task_table.shape[0]
-        state = jax.vmap(lambda i: _initial_state(params, i))(tasks)
+        state = jax.vmap(lambda i: initial_state(params, i))(tasks)
         obs = params.tasks.start_obs[tasks]
         present = jax.vmap(lambda r: unpack_task(r, n).present)(state.task_row)
         b = n_episodes

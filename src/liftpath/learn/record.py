@@ -28,7 +28,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from liftpath.env.core import DualCraneEnv, _initial_state
+from liftpath.env.core import DualCraneEnv, initial_state
 from liftpath.env.factory import make, resolve_site
 from liftpath.env.types import EnvParams, unpack_task
 from liftpath.errors import LiftpathError
@@ -61,7 +61,7 @@ def _recorder(env: DualCraneEnv, policy: Policy, n_episodes: int, length: int) -
         theta: object, params: EnvParams, first: chex.Array, noise: chex.Array, key: chex.PRNGKey
     ) -> dict:
         tasks = (first + jnp.arange(n_episodes)) % params.task_table.shape[0]
-        state = jax.vmap(lambda i: _initial_state(params, i))(tasks)
+        state = jax.vmap(lambda i: initial_state(params, i))(tasks)
         obs = params.tasks.start_obs[tasks]
         active = jax.vmap(lambda r: unpack_task(r, n).active)(state.task_row)
 

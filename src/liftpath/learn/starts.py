@@ -27,9 +27,9 @@ import jax.numpy as jnp
 from liftpath.crane.kinematics import wrap_angle
 from liftpath.env.core import (
     DualCraneEnv,
-    _initial_state,
-    _task_fields,
+    initial_state,
     slew_to_go,
+    task_fields,
     with_first_observations,
 )
 from liftpath.env.types import EnvParams, pack_tasks
@@ -136,9 +136,9 @@ def _checked(
     internal_band = params.rules[1] + CLOSE_INTERNAL_M
 
     def check(task: chex.Array) -> tuple:
-        state = _initial_state(params, task).replace(q=q[task], loaded=loaded[task])
+        state = initial_state(params, task).replace(q=q[task], loaded=loaded[task])
         clr = env.clearance(params, state)
-        f = _task_fields(state)
+        f = task_fields(state)
         ok = jnp.all(clr.external_ok | ~f.present) & jnp.all(clr.internal_ok)
         near = jnp.any((clr.external < external_band) & f.active)
         return ok, near | jnp.any(clr.internal < internal_band)

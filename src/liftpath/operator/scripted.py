@@ -11,7 +11,7 @@ from __future__ import annotations
 import chex
 import jax.numpy as jnp
 
-from liftpath.env.core import _error, _task_fields
+from liftpath.env.core import target_error, task_fields
 from liftpath.env.types import EnvParams, EnvState
 
 PLAN_TOLERANCE = (0.01, 0.3)
@@ -25,9 +25,9 @@ def _braking(error: chex.Array, v_max: chex.Array, a_max: chex.Array) -> chex.Ar
 
 def scripted_action(params: EnvParams, state: EnvState) -> chex.Array:
     """Actions (n, 3) in [-1, 1] for every crane; cranes without a lift stay still."""
-    t = _task_fields(state)
+    t = task_fields(state)
     p = params.cranes
-    error = _error(params, state)
+    error = target_error(params, state)
     over_target = (jnp.abs(error[:, 0]) < PLAN_TOLERANCE[0]) & (
         jnp.abs(error[:, 1]) < PLAN_TOLERANCE[1]
     )

@@ -18,7 +18,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from liftpath.env.core import DualCraneEnv, _initial_state
+from liftpath.env.core import DualCraneEnv, initial_state
 from liftpath.env.types import EnvParams, unpack_task
 
 TRACK_GAIN = 0.5
@@ -129,7 +129,7 @@ def track_plan(
     ``obs``, ``action`` (the tracker's), ``working``, ``reward`` and ``shielded`` (the shield,
     where the environment has one, changed that crane's command)."""
     step = _jitted_step(env)
-    state = _initial_state(params, jnp.int32(task))
+    state = initial_state(params, jnp.int32(task))
     obs = params.tasks.start_obs[task]
     t = unpack_task(state.task_row, env.n_cranes)
     v_max = np.asarray(params.cranes.v_max, float)
