@@ -185,21 +185,20 @@ def update_stats(
     With one shared network both cranes' observations feed the same statistics.
     """
     n_nets = stats["mean"].shape[0]
-    x = obs.reshape(-1, obs.shape[-2], obs.shape[-1])
-    w = mask.reshape(-1, mask.shape[-1]).astype(jnp.float32)
-    if n_nets == 1:
-        x = x.reshape(-1, 1, x.shape[-1])
-        w = w.reshape(-1, 1)
-    count = total(w)  # (n_nets,)
+    x = obs.reshape(-1, n_nets, obs.shape[-1])  # each network's rows
+    w = mask.reshape(-1, n_nets).astype(jnp.float32)
+    if n_nets == 1:  # XLA's CPU sum over the rows of (rows, 1, d) is 30-100x slower than (rows, d)
+        x, w = x[:, 0], w[:, 0]
+    count = total(w).reshape(n_nets)
     safe = jnp.maximum(count, 1.0)[:, None]
-    mean = total(x * w[..., None]) / safe
-    var = total((x - mean) ** 2 * w[..., None]) / safe
-    total = stats["count"] + count
+    mean = total(x * w[..., None]).reshape(n_nets, -1) / safe
+    var = total((x - mean) ** 2 * w[..., None]).reshape(n_nets, -1) / safe
+    merged = stats["count"] + count
     delta = mean - stats["mean"]
-    new_mean = stats["mean"] + delta * (count / total)[:, None]
+    new_mean = stats["mean"] + delta * (count / merged)[:, None]
     m2 = (
         stats["var"] * stats["count"][:, None]
         + var * count[:, None]
-        + delta**2 * (stats["count"] * count / total)[:, None]
+        + delta**2 * (stats["count"] * count / merged)[:, None]
     )
-    return {"mean": new_mean, "var": m2 / total[:, None], "count": total}
+    return {"mean": new_mean, "var": m2 / merged[:, None], "count": merged}
