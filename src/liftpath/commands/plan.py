@@ -156,7 +156,12 @@ def plan_storey_command(
     from liftpath.plan.storey import check_places, plan_storey, storey_modules
 
     if method not in STOREY_METHODS:
-        hint = " (rl plans single lifts until the learned policies land)" if method == "rl" else ""
+        hint = (
+            " (rl plans single lifts: the learned policy sets a module down within 0.3 m of its"
+            " place, into the one set 0.05 m beside it; docs/planning.md, Limits)"
+            if method == "rl"
+            else ""
+        )
         raise LiftpathError(
             f"--method: plan-storey plans with {', '.join(STOREY_METHODS)}, not {method!r}{hint}"
         )
