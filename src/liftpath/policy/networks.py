@@ -187,7 +187,7 @@ def update_stats(
     n_nets = stats["mean"].shape[0]
     x = obs.reshape(-1, n_nets, obs.shape[-1])  # each network's rows
     w = mask.reshape(-1, n_nets).astype(jnp.float32)
-    if n_nets == 1:  # XLA's CPU sum over the rows of (rows, 1, d) is 30-100x slower than (rows, d)
+    if n_nets == 1:  # XLA's CPU sum over the rows of (rows, 1, d) is ~40x slower than (rows, d)
         x, w = x[:, 0], w[:, 0]
     count = total(w).reshape(n_nets)
     safe = jnp.maximum(count, 1.0)[:, None]
