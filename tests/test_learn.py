@@ -79,6 +79,26 @@ def test_the_update_step_is_traced_once(c1):
     assert all(np.isfinite(np.asarray(v)).all() for v in metrics.values())
 
 
+@pytest.mark.parametrize("n_nets", [1, 2])
+def test_observation_statistics_merged_batch_by_batch_are_those_of_every_observed_row(n_nets):
+    from liftpath.policy import networks as nn
+
+    rng = np.random.default_rng(0)
+    obs = rng.normal(3.0, 2.0, (3, 16, 8, 2, 5)).astype(np.float32)  # batches, steps, envs, cranes
+    obs[..., 1, :] += 10.0  # the second crane's rows far from the first's
+    mask = rng.random((3, 16, 8, 2)) < 0.7
+    stats = nn.init_stats(n_nets, 5)
+    for x, m in zip(obs, mask, strict=True):
+        stats = nn.update_stats(stats, jnp.asarray(x), jnp.asarray(m))
+    rows = obs.reshape(-1, 2, 5) if n_nets == 2 else obs.reshape(-1, 1, 5)
+    seen = mask.reshape(-1, 2) if n_nets == 2 else mask.reshape(-1, 1)
+    for k in range(n_nets):
+        mine = rows[seen[:, k], k]
+        np.testing.assert_allclose(stats["mean"][k], mine.mean(0), rtol=1e-4)
+        np.testing.assert_allclose(stats["var"][k], mine.var(0), rtol=1e-3)
+        np.testing.assert_allclose(stats["count"][k], len(mine), rtol=1e-6)
+
+
 def test_a_stage_takes_the_other_cranes_statistics_from_its_own_observations(c1):
     from liftpath.env.observe import OTHER_FROM, OTHER_TO
     from liftpath.policy import networks as nn
