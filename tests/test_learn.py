@@ -90,8 +90,7 @@ def test_observation_statistics_merged_batch_by_batch_are_those_of_every_observe
     stats = nn.init_stats(n_nets, 5)
     for x, m in zip(obs, mask, strict=True):
         stats = nn.update_stats(stats, jnp.asarray(x), jnp.asarray(m))
-    rows = obs.reshape(-1, 2, 5) if n_nets == 2 else obs.reshape(-1, 1, 5)
-    seen = mask.reshape(-1, 2) if n_nets == 2 else mask.reshape(-1, 1)
+    rows, seen = obs.reshape(-1, n_nets, 5), mask.reshape(-1, n_nets)  # one network: both cranes'
     for k in range(n_nets):
         mine = rows[seen[:, k], k]
         np.testing.assert_allclose(stats["mean"][k], mine.mean(0), rtol=1e-4)
