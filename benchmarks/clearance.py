@@ -71,6 +71,7 @@ def capped_queries_per_second(site: object, scene: Scene, batch: int) -> float:
             arrays.corridors,
             far,
             nowhere,
+            jnp.zeros((0, 7)),
         )
 
     rng = np.random.default_rng(1)

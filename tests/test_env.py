@@ -20,6 +20,7 @@ from liftpath.env.core import (
 )
 from liftpath.env.observe import OBS_ENTRIES, OTHER_FROM, OTHER_TO
 from liftpath.env.reward import PRESETS, TERMS, RewardConfig, max_step_penalty, reward_terms
+from liftpath.env.types import FAR_BOX
 from liftpath.operator.scripted import scripted_action
 from liftpath.site.reach import inverse_kinematics
 from liftpath.sweep import INTERNAL_CAP
@@ -257,6 +258,37 @@ def test_every_task_in_a_pool_starts_within_the_rules(c3):
     _, params = c3
     assert params.task_table.shape[0] == 32
     assert np.all(lenv.safe_tasks(lenv.resolve_site(None), params.tasks))
+
+
+def test_modules_set_beside_a_place_are_obstacles_at_its_set_down(site):
+    assert lenv.random_lift_tasks(site, "c1", 4, seed=5).neighbours is None  # none unless asked
+    pool = lenv.random_lift_tasks(site, "c1", 24, seed=5, neighbours=1.0)
+    boxes = np.asarray(pool.neighbours)  # (p, n, 4, 7)
+    assert np.all(lenv.safe_tasks(site, pool))
+    # a lift whose module has a set neighbour along its row, 0.05 m from its place
+    place = np.asarray(pool.module_at_place)
+
+    def half_x(b):  # a box's half extent along x
+        return np.abs(np.cos(b[..., 6])) * b[..., 3] + np.abs(np.sin(b[..., 6])) * b[..., 4]
+
+    apart = np.abs(boxes[..., 0] - place[:, :, None, 0])
+    gap = apart - half_x(boxes) - half_x(place)[:, :, None]
+    i, k, j = (int(x[0]) for x in np.nonzero(np.isclose(gap, 0.05, atol=1e-3)))
+    assert np.asarray(pool.active)[i, k]
+    crane = site.cranes[k]
+    env, params = lenv.make_env(site, pool, first_observations=False)
+    nowhere = np.broadcast_to(FAR_BOX, boxes.shape)
+    _, alone = lenv.make_env(site, pool.replace(neighbours=nowhere), first_observations=False)
+    toward = np.sign(boxes[i, k, j, 0] - place[i, k, 0]) * np.array([0.3, 0.0, 0.0])
+    hook = np.asarray(pool.place_hook)[i, k]
+    for offset, within in ((np.zeros(3), True), (toward, False)):
+        q = jnp.asarray(inverse_kinematics(crane, hook + offset), jnp.float32)
+        for p, with_it in ((params, within), (alone, True)):
+            state = initial_state(p, jnp.int32(i))
+            state = state.replace(q=state.q.at[k].set(q), loaded=state.loaded.at[k].set(True))
+            clr = env.clearance(p, state)
+            assert bool(clr.exempt[k])  # inside the set-down corridor: touching is allowed
+            assert bool(clr.external_ok[k]) == with_it
 
 
 def test_c1_has_one_crane_on_site_and_c2_parks_the_other():

@@ -23,16 +23,20 @@ def random_configurations(site, n, seed):
     ) < 0.6
 
 
-def compare(site, resting, resting_here, n=4000, seed=0):
-    """Capped query on the tables vs the full query on a site holding the resting modules."""
+def compare(site, resting, resting_here, n=4000, seed=0, installed=None):
+    """Capped query on the tables vs the full query on a site holding the resting modules (and
+    the ``installed`` ones, obstacles for every crane)."""
     scene = Scene.from_site(site)
     a = scene.arrays
+    installed = jnp.zeros((0, 7)) if installed is None else installed
     tables = sweep_tables(site.cranes, site.obstacles, (8.0, 3.6, 3.0), cap=CAP)
-    plan = sweep_plan(site.cranes, (8.0, 3.6, 3.0), np.asarray(resting), cap=CAP)
+    boxes = np.concatenate([np.asarray(resting), np.asarray(installed)])
+    plan = sweep_plan(site.cranes, (8.0, 3.6, 3.0), boxes, cap=CAP)
+    here = np.concatenate([resting_here, np.ones(len(installed), bool)])
     extra = [
         Obstacle(id=f"R{k}", kind="module", center=tuple(map(float, b[:3])),
                  size=tuple(map(float, 2 * b[3:6])), yaw=float(b[6]))
-        for k, b in enumerate(np.asarray(resting)) if resting_here[k]
+        for k, b in enumerate(boxes) if here[k]
     ]  # fmt: skip
     full_site = dataclasses.replace(site, obstacles=site.obstacles + tuple(extra))
     full = Scene.from_site(full_site).arrays
@@ -41,7 +45,8 @@ def compare(site, resting, resting_here, n=4000, seed=0):
 
     def fast(q, loaded):
         return capped_clearance(tables, plan, a.cranes, a.rules, q, loaded, present, a.load_size,
-                                a.corridors, resting, jnp.asarray(resting_here))  # fmt: skip
+                                a.corridors, resting, jnp.asarray(resting_here),
+                                installed)  # fmt: skip
 
     got = jax.jit(jax.vmap(fast))(q, loaded)
     want = jax.jit(jax.vmap(clearance, in_axes=(None, 0, 0)))(full, q, loaded)
@@ -75,6 +80,21 @@ def test_modules_waiting_on_their_trucks_are_obstacles_like_any_other(site):
     np.testing.assert_allclose(
         np.asarray(got.external), np.minimum(np.asarray(want.external), CAP), atol=2e-5
     )
+
+
+def test_modules_installed_beside_a_place_are_obstacles_for_every_crane(site):
+    set_down = [site.module(m) for m in ("M07-N00", "M07-S17")]  # one in each crane's reach
+    installed = jnp.array(
+        [[*m.place.position[:2], m.place.position[2] + m.size[2] / 2,
+          *(s / 2 for s in m.size), m.place.yaw] for m in set_down]
+    )  # fmt: skip
+    far = jnp.array([[1e5, 1e5, 1e5, 0.1, 0.1, 0.1, 0.0]] * 2)
+    got, want = compare(site, far, np.array([False, False]), seed=3, installed=installed)
+    external = np.minimum(np.asarray(want.external), CAP)
+    np.testing.assert_allclose(np.asarray(got.external), external, atol=2e-5)
+    np.testing.assert_array_equal(np.asarray(got.external_ok), np.asarray(want.external_ok))
+    alone, _ = compare(site, far, np.array([False, False]), seed=3)
+    assert np.any(np.asarray(got.external) < np.asarray(alone.external) - 0.1)  # they count
 
 
 def test_the_nearest_obstacle_id_points_at_an_obstacle_that_close(site):

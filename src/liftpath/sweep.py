@@ -283,7 +283,8 @@ def cell(tables: SweepTables, q: chex.Array) -> tuple[chex.Array, chex.Array]:
 @chex.dataclass(frozen=True)
 class CappedClearance:
     external: chex.Array  # (n,) least distance to the environment, at most the cap [m]
-    external_id: chex.Array  # (n,) obstacle; -1 own mast; -2 - k crane k's module; NOTHING_NEAR
+    external_id: chex.Array  # (n,) obstacle; -1 own mast; -2 - k crane k's module (k < n), then
+    # the installed modules; NOTHING_NEAR
     external_part: chex.Array  # (n,) PART_NAMES index of the closest part
     external_ok: chex.Array  # (n,) bool: every part keeps its required clearance
     exempt: chex.Array  # (n,) bool: the load is inside an approach corridor (its own rule)
@@ -339,11 +340,13 @@ def capped_clearance(
     corridors: chex.Array,
     resting: chex.Array,
     resting_here: chex.Array,
+    installed: chex.Array,
 ) -> CappedClearance:
     """The scene query on the sweep tables: exact below ``plan.cap``, for configurations q (n, 3).
 
     ``present`` (n,) switches whole cranes off (stage C1 has one); ``resting`` (n, 7) are the
-    modules standing on their trucks or set down, obstacles for every crane where ``resting_here``.
+    modules standing on their trucks or set down, obstacles for every crane where ``resting_here``;
+    ``installed`` (m, 7) modules set earlier beside the set-down places, obstacles for every crane.
     """
     n = q.shape[0]
     inside = in_corridors(cranes, q, load_size, corridors, rules[2], rules[3])  # (n, 2)
@@ -361,15 +364,24 @@ def capped_clearance(
     if tables.upper.shape[-1]:
         ids = tables.upper[rows, sector]
         checks.append((UPPER_PARTS, ids, tuple(row[ids] for row in tables.obstacles)))
-    # dynamic: the modules on their trucks or set down, and the crane's own mast
-    rest = jnp.concatenate([box_components(resting), parts[:, MAST]], 0)  # (2n, 8)
-    rest_ids = jnp.concatenate([-2 - jnp.arange(n), jnp.full((n,), -1)]).astype(jnp.int32)
-    here = jnp.concatenate([jnp.broadcast_to(resting_here, (n, n)), jnp.eye(n, dtype=bool)], -1)
+    # dynamic: the modules on their trucks, set down or installed, and the crane's own mast
+    m = installed.shape[0]
+    rest = jnp.concatenate([box_components(resting), box_components(installed), parts[:, MAST]])
+    rest_ids = jnp.concatenate([-2 - jnp.arange(n + m), jnp.full((n,), -1)]).astype(jnp.int32)
+    here = jnp.concatenate(
+        [
+            jnp.broadcast_to(resting_here, (n, n)),
+            jnp.ones((n, m), bool),
+            jnp.eye(n, dtype=bool),
+        ],
+        -1,
+    )
+    k = 2 * n + m
     checks.append(
         (
             HANGING_PARTS,
-            jnp.broadcast_to(rest_ids, (n, 2 * n)),
-            _split(jnp.broadcast_to(rest, (n, 2 * n, 8))),
+            jnp.broadcast_to(rest_ids, (n, k)),
+            _split(jnp.broadcast_to(rest, (n, k, 8))),
             here,
         )
     )
@@ -377,9 +389,9 @@ def capped_clearance(
         checks.append(
             (
                 UPPER_PARTS,
-                jnp.broadcast_to(rest_ids[:n], (n, n)),
-                _split(jnp.broadcast_to(rest[:n], (n, n, 8))),
-                here[:, :n],
+                jnp.broadcast_to(rest_ids[: n + m], (n, n + m)),
+                _split(jnp.broadcast_to(rest[: n + m], (n, n + m, 8))),
+                here[:, : n + m],
             )
         )
 

@@ -147,6 +147,15 @@ def evaluate_command(
         Path | None, typer.Option("--site", help="site file (case study if unset)")
     ] = None,
     tasks: Annotated[str, typer.Option("--tasks", help="random or casestudy")] = "random",
+    set_neighbours: Annotated[
+        float,
+        typer.Option(
+            "--set-neighbours",
+            min=0.0,
+            max=1.0,
+            help="share of the random lifts with modules already set beside their places",
+        ),
+    ] = 0.0,
     shield: Annotated[
         bool, typer.Option("--shield", help="guard every command with the anti-collision shield")
     ] = False,
@@ -163,7 +172,14 @@ def evaluate_command(
     if stage not in ("c1", "c2", "c3"):
         raise LiftpathError(f"--stage: unknown stage {stage!r} (c1, c2 or c3)")
     the_site = resolve_site(None if site is None else str(site))
-    env, params = make(site=the_site, stage=stage, tasks=tasks, n_tasks=episodes, seed=seed)
+    env, params = make(
+        site=the_site,
+        stage=stage,
+        tasks=tasks,
+        n_tasks=episodes,
+        seed=seed,
+        neighbours=set_neighbours,
+    )
     if shield:
         env = shielded(env, the_site, float(params.dt))
     if policy in BASELINES:
@@ -174,7 +190,8 @@ def evaluate_command(
     else:
         nets, stats, _ = load_policy(policy)
         result = evaluate(env, params, network_policy, (nets, stats), episodes)
-    result = {"policy": policy, "stage": stage, "seed": seed, "shield": shield} | result
+    setting = {"policy": policy, "stage": stage, "seed": seed, "shield": shield}
+    result = setting | {"set_neighbours": set_neighbours} | result
     if as_json:
         sys.stdout.write(json.dumps(result, indent=2) + "\n")
         return

@@ -90,7 +90,8 @@ class DualCraneEnv:
     def clearance(self, params: EnvParams, state: EnvState) -> CappedClearance:
         """The capped scene query for a state (modules resting on trucks or set down included)."""
         scene = _cranes_in(params, state)
-        return capped_clearance(params.sweep, self.plan, *scene, *_resting(state))
+        installed = task_fields(state).neighbours.reshape(-1, 7)
+        return capped_clearance(params.sweep, self.plan, *scene, *_resting(state), installed)
 
     def internal_clearance(self, params: EnvParams, state: EnvState) -> tuple:
         """The cranes' clearance to each other alone: ``clearance``'s ``internal`` and
@@ -349,9 +350,12 @@ def make_env(
     task's first observation."""
     reward = reward or RewardConfig()
     largest = tuple(float(x) for x in np.max(np.asarray(tasks.load_size).reshape(-1, 3), 0))
-    modules = np.concatenate([np.asarray(tasks.module_at_pick), np.asarray(tasks.module_at_place)])
+    modules = np.concatenate(
+        [np.asarray(x).reshape(-1, 7) for x in (tasks.module_at_pick, tasks.module_at_place)]
+        + ([] if tasks.neighbours is None else [np.asarray(tasks.neighbours).reshape(-1, 7)])
+    )
     env = DualCraneEnv(
-        plan=sweep_plan(site.cranes, largest, modules.reshape(-1, 7), clearance_cap),
+        plan=sweep_plan(site.cranes, largest, modules, clearance_cap),
         n_cranes=len(site.cranes),
     )
     r_err = max(c.trolley_range[1] - c.trolley_range[0] for c in site.cranes)

@@ -17,12 +17,14 @@ def make(
     tasks: str | TaskPool = "random",
     n_tasks: int = 256,
     seed: int = 0,
+    neighbours: float = 0.0,
     **kwargs: object,
 ) -> tuple[DualCraneEnv, EnvParams]:
     """``env, params = make("DualCrane-v0", site=SITE, stage="c1" | "c2" | "c3")``.
 
     ``site``: a Site, a site file, or None for the case study. ``tasks``: "random" (random lifts
-    of the site's modules, the default), "casestudy" (its current lifts), or a TaskPool.
+    of the site's modules, the default; ``neighbours`` of them with modules already set beside
+    their places), "casestudy" (its current lifts), or a TaskPool.
     Other keywords (``reward``, ``dt``, ``max_steps``, ``clearance_cap``) go to make_env.
     """
     if env_id != "DualCrane-v0":
@@ -30,7 +32,7 @@ def make(
     site = resolve_site(site)
     if isinstance(tasks, str):
         if tasks == "random":
-            tasks = random_lift_tasks(site, stage, n_tasks, seed)
+            tasks = random_lift_tasks(site, stage, n_tasks, seed, neighbours=neighbours)
         elif tasks == "casestudy":
             tasks = case_study_tasks(site, stage)
         else:

@@ -24,13 +24,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from liftpath.env.types import NO_SECTOR, TaskPool
+from liftpath.env.types import FAR_BOX, NEIGHBOURS, NO_SECTOR, TaskPool
 from liftpath.errors import LiftpathError
 from liftpath.site.model import Module, Site
 from liftpath.site.reach import hook_point_for, inverse_kinematics
 
 STAGES = ("c1", "c2", "c3")
-FAR_BOX = np.array([1.0e5, 1.0e5, 1.0e5, 0.1, 0.1, 0.1, 0.0], np.float32)
 
 
 def _module_box(module: Module, pose_index: int) -> np.ndarray:
@@ -179,12 +178,18 @@ def _parked_q(
 
 
 def random_lift_tasks(
-    site: Site, stage: str, n_tasks: int, seed: int = 0, crane: int | None = None
+    site: Site,
+    stage: str,
+    n_tasks: int,
+    seed: int = 0,
+    crane: int | None = None,
+    neighbours: float = 0.0,
 ) -> TaskPool:
     """``n_tasks`` random lifts of the site's modules from random, rule-abiding starts.
 
     ``crane`` (C1 and C2): the index of the crane that lifts in every task; by default each task
-    draws one of the cranes that have modules."""
+    draws one of the cranes that have modules. ``neighbours``: the share of the tasks in which
+    some of the modules beside each lift's place are already set (``set_neighbours``)."""
     from liftpath.env.core import safe_tasks
 
     _check_stage(site, stage)
@@ -198,7 +203,10 @@ def random_lift_tasks(
     count = 0
     for _ in range(20):
         pool = _pool(
-            [_random_task(site, stage, by_crane, rng, crane) for _ in range(2 * n_tasks + 8)]
+            [
+                _random_task(site, stage, by_crane, rng, crane, neighbours)
+                for _ in range(2 * n_tasks + 8)
+            ]
         )
         ok = safe_tasks(site, pool)
         if stage == "c2":  # the parked crane must leave the learner a way round
@@ -218,19 +226,56 @@ def _random_task(
     by_crane: list[list[Module]],
     rng: np.random.Generator,
     crane: int | None = None,
+    neighbours: float = 0.0,
 ) -> dict[str, np.ndarray]:
     n = len(site.cranes)
     start = np.array([_random_q(c, rng) for c in site.cranes])
     if stage == "c3":
         lifts = [mods[rng.integers(len(mods))] if mods else None for mods in by_crane]
-        return _task(site, lifts, start, [m is not None for m in lifts], [True] * n)
-    k = int(rng.choice([j for j, mods in enumerate(by_crane) if mods])) if crane is None else crane
-    lifts: list[Module | None] = [None] * n
-    lifts[k] = by_crane[k][rng.integers(len(by_crane[k]))]
-    active = [j == k for j in range(n)]
-    if stage == "c2":
-        start[1 - k] = _parked_q(site, k, 1 - k, lifts[k], rng)
-    return _task(site, lifts, start, active, active if stage == "c1" else [True] * n)
+        task = _task(site, lifts, start, [m is not None for m in lifts], [True] * n)
+    else:
+        k = int(rng.choice([j for j, m in enumerate(by_crane) if m])) if crane is None else crane
+        lifts = [None] * n
+        lifts[k] = by_crane[k][rng.integers(len(by_crane[k]))]
+        active = [j == k for j in range(n)]
+        if stage == "c2":
+            start[1 - k] = _parked_q(site, k, 1 - k, lifts[k], rng)
+        task = _task(site, lifts, start, active, active if stage == "c1" else [True] * n)
+    if neighbours:  # no draw without them: pools stay as they were
+        drawn = rng.random() < neighbours
+        task["neighbours"] = (
+            _set_neighbours(site, lifts, rng) if drawn else np.tile(FAR_BOX, (n, NEIGHBOURS, 1))
+        )
+    return task
+
+
+NEIGHBOUR_GAP_M = 2.5
+"""[m] the widest gap, beyond the modules' half-lengths, at which a module counts as beside
+another's place (the case study's rows: 0.05 m along a row, 2 m across the corridor)"""
+
+
+def _set_neighbours(site: Site, lifts: list[Module | None], rng: np.random.Generator) -> np.ndarray:
+    """(n, NEIGHBOURS, 7) for each lift, each of the (at most NEIGHBOURS) nearest modules beside
+    its place set there with even odds, as boxes; FAR_BOX elsewhere. A module some crane lifts
+    in the task is never among them."""
+    lifted = {m.id for m in lifts if m is not None}
+    boxes = np.tile(FAR_BOX, (len(lifts), NEIGHBOURS, 1))
+    for k, lift in enumerate(lifts):
+        if lift is None:
+            continue
+        here = np.asarray(lift.place.position[:2])
+
+        def apart(m: Module, lift: Module = lift, here: np.ndarray = here) -> float:
+            reach = (max(m.size[:2]) + max(lift.size[:2])) / 2 + NEIGHBOUR_GAP_M
+            d = float(np.hypot(*(np.asarray(m.place.position[:2]) - here)))
+            return d if d <= reach and m.place.position[2] == lift.place.position[2] else np.inf
+
+        near = sorted((apart(m), m.id) for m in site.modules if m.id not in lifted)
+        beside = [site.module(i) for d, i in near[:NEIGHBOURS] if d < np.inf]
+        for j, m in enumerate(beside):
+            if rng.random() < 0.5:
+                boxes[k, j] = _module_box(m, 1)
+    return boxes
 
 
 def concat_pools(pools: list[TaskPool]) -> TaskPool:

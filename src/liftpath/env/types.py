@@ -31,14 +31,18 @@ class TaskPool:
     blocked: chex.Array | None = None  # (p, n, 2, 2) slew sector the parked cranes block
     # (centre, half-width [rad]; half-width < 0: none), empty (0) and loaded (1); see
     # env.core.parked_ways. None: none anywhere
+    neighbours: chex.Array | None = None  # (p, n, NEIGHBOURS, 7) modules already set beside
+    # each crane's set-down place, as boxes (FAR_BOX where none): obstacles for every crane.
+    # None: none anywhere
 
     def complete(self) -> TaskPool:
         """The pool with its optional fields that are None filled as ``pack_tasks`` fills them
-        (no first observation, none loaded, nothing blocked): one pytree shape whatever made it."""
+        (no first observation, none loaded, nothing blocked, no module set beside a place): one
+        pytree shape whatever made it."""
         p, n = self.start_q.shape[:2]
-        fill = {"blocked": (NO_SECTOR, jnp.float32), "start_loaded": (False, bool)}
+        fill = {"blocked": NO_SECTOR, "start_loaded": False, "neighbours": FAR_BOX}
         filled = {
-            name: jnp.full((p, *shape), *fill.get(name, (0.0, jnp.float32)))
+            name: jnp.broadcast_to(jnp.asarray(fill.get(name, 0.0)), (p, *shape))
             for name, shape in _row_layout(n)
             if getattr(self, name) is None
         }
@@ -111,11 +115,16 @@ def _row_layout(n: int) -> list[tuple[str, tuple[int, ...]]]:
         ("start_obs", (n, OBS_SIZE)),
         ("start_loaded", (n,)),
         ("blocked", (n, 2, 2)),
+        ("neighbours", (n, NEIGHBOURS, 7)),
     ]
 
 
 NO_SECTOR = -1.0
 """the half-width of ``TaskPool.blocked`` where nothing is blocked"""
+NEIGHBOURS = 4
+"""modules set beside a crane's set-down place that a task can hold (``TaskPool.neighbours``)"""
+FAR_BOX = np.array([1.0e5, 1.0e5, 1.0e5, 0.1, 0.1, 0.1, 0.0], np.float32)
+"""a box far from everything: a module slot that holds none"""
 
 
 def pack_tasks(pool: TaskPool) -> chex.Array:

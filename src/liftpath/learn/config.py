@@ -121,6 +121,11 @@ class CurriculumConfig:
     close_starts: float = 0.25
     """fraction of the training lifts that start close to an obstacle or the other crane, empty
     (``liftpath.learn.starts``), drawn afresh for every chunk"""
+    set_neighbours: float = 0.0
+    """fraction of the training lifts in which some of the modules beside the lift's place are
+    already set, each of the nearest four with even odds (``liftpath.env.tasks``): set-downs
+    between set modules, as a storey's later lifts make them (``liftpath plan-storey --method
+    rl``); the held-out lifts too, in the same share"""
     close_starts_gated: bool = False
     """whether, in a stage that trains a network from scratch (no policy handed on), that
     fraction is scaled by the weakest crane's held-out success at the last check (0 until both
@@ -272,7 +277,7 @@ def _validate(c: CurriculumConfig, where: str) -> None:
     for name in ("shield", "close_starts_gated"):
         if not isinstance(getattr(c, name), bool):
             raise LiftpathError(f"{where}: {name} must be true or false, not {getattr(c, name)!r}")
-    for name in ("mid_lift_starts", "close_starts"):
+    for name in ("mid_lift_starts", "close_starts", "set_neighbours"):
         if not 0 <= getattr(c, name) <= 1:
             raise LiftpathError(f"{where}: {name} must be in [0, 1], not {getattr(c, name)}")
     if not 0 <= c.corridor_narrowed_by <= 1:

@@ -124,16 +124,21 @@ class Lanes:
         return num_envs // len(self.lanes)
 
 
-def rehearsed_tasks(site: Site, stage: str, n_tasks: int, seed: int, rehearse: float) -> object:
+def rehearsed_tasks(
+    site: Site, stage: str, n_tasks: int, seed: int, rehearse: float, neighbours: float = 0.0
+) -> object:
     """``n_tasks`` random lifts of ``stage``, of which ``rehearse`` (a fraction) are the earlier
-    stages' in equal shares, each drawn with its own seed."""
+    stages' in equal shares, each drawn with its own seed; ``neighbours`` of every stage's with
+    modules already set beside their places."""
     earlier = STAGES[: STAGES.index(stage)] if len(site.cranes) > 1 else ()
     old = round(rehearse * n_tasks) if earlier else 0
-    pools = [random_lift_tasks(site, stage, n_tasks - old, seed)]
+    pools = [random_lift_tasks(site, stage, n_tasks - old, seed, neighbours=neighbours)]
     for i, s in enumerate(earlier):
         n = old // len(earlier) + (i < old % len(earlier))
         if n:
-            pools.append(random_lift_tasks(site, s, n, seed + 7919 * (i + 1)))
+            pools.append(
+                random_lift_tasks(site, s, n, seed + 7919 * (i + 1), neighbours=neighbours)
+            )
     return concat_pools(pools)
 
 
@@ -153,19 +158,20 @@ def stage_lanes(
     seed: int,
     shield: bool = False,
     rehearse: float = 0.0,
+    neighbours: float = 0.0,
     **env_kwargs: object,
 ) -> tuple[Lanes, LaneParams]:
     """The lanes of ``stage`` on ``site``: ``n_tasks`` random lifts (``rehearse`` of them the
-    earlier stages'), drawn and checked once as for the dual-crane environment, then split by the
-    crane that lifts (see above); every command through the anti-collision shield if ``shield``
-    (``liftpath.shield``)."""
+    earlier stages', ``neighbours`` with modules set beside their places), drawn and checked once
+    as for the dual-crane environment, then split by the crane that lifts (see above); every
+    command through the anti-collision shield if ``shield`` (``liftpath.shield``)."""
     site = resolve_site(site)
 
     def make_env(on: Site, pool: object, **kwargs: object) -> tuple:
         env, params = make_site_env(on, pool, **kwargs)
         return (shielded(env, on, float(params.dt)) if shield else env), params
 
-    tasks = rehearsed_tasks(site, stage, n_tasks, seed, rehearse)
+    tasks = rehearsed_tasks(site, stage, n_tasks, seed, rehearse, neighbours)
     cranes = crane_params(site.cranes)
     if stage == "c3" or len(site.cranes) == 1:
         env, params = make_env(site, tasks, **env_kwargs)

@@ -117,7 +117,10 @@ class Curriculum:
 
     def _spec(self, stage: str, seed: int, n: int) -> _EnvSpec:
         c = self.config
-        return _EnvSpec(c.site, stage, n, seed, c.max_steps, c.reward, _changes(c), c.shield)
+        return _EnvSpec(
+            c.site, stage, n, seed, c.max_steps, c.reward, _changes(c), c.shield,
+            neighbours=c.set_neighbours,
+        )  # fmt: skip
 
     def _env(self, stage: str, seed: int, n: int) -> tuple:
         return _make_env(self._spec(stage, seed, n))
@@ -610,6 +613,7 @@ class _EnvSpec(NamedTuple):
     changes: tuple
     shield: bool
     rehearse: float = 0.0
+    neighbours: float = 0.0
 
     def reward_config(self) -> RewardConfig:
         return PRESETS[self.reward].replace(**dict(self.changes))
@@ -624,6 +628,7 @@ def _make_env(spec: _EnvSpec) -> tuple:
         stage=spec.stage,
         n_tasks=spec.n_tasks,
         seed=spec.seed,
+        neighbours=spec.neighbours,
         max_steps=spec.max_steps,
         reward=spec.reward_config(),
     )
@@ -640,6 +645,7 @@ def _make_lanes(spec: _EnvSpec) -> tuple:
         spec.seed,
         spec.shield,
         spec.rehearse,
+        spec.neighbours,
         max_steps=spec.max_steps,
         reward=spec.reward_config(),
     )
