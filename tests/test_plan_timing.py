@@ -13,7 +13,7 @@ from liftpath.crane.motion import (
     sync_time,
     trapezoid_time,
 )
-from liftpath.plan.timing import time_path
+from liftpath.plan.timing import Sampled, time_path
 
 
 def test_a_short_move_is_a_triangle_and_a_long_one_a_trapezoid():
@@ -121,3 +121,17 @@ def test_a_wait_holds_the_crane_still(site):
         7.0
         + sync_time(np.array([0.5, 10, 5]), np.array(crane.max_speed), np.array(crane.max_accel))
     )
+
+
+def test_a_sampled_rollout_is_linear_between_its_samples_and_at_rest_after_them():
+    t = np.array([0.0, 0.5, 1.0])
+    q = np.array([[3.0, 10.0, 5.0], [3.4, 10.5, 5.0], [3.5, 10.5, 4.0]])  # slew past pi
+    motion = Sampled(t, q)
+    got_q, got_v = motion.sample(np.array([0.25, 0.75, 1.0, 2.0]))
+    np.testing.assert_allclose(got_q[0, 1:], [10.25, 5.0])
+    assert got_q[0, 0] == pytest.approx(3.2 - 2 * math.pi)  # wrapped
+    np.testing.assert_allclose(got_v[0], [0.8, 1.0, 0.0])
+    np.testing.assert_allclose(got_v[1], [0.2, 0.0, -2.0])
+    np.testing.assert_allclose(got_q[3, 1:], [10.5, 4.0])
+    np.testing.assert_allclose(got_v[2:], 0.0)
+    assert motion.duration == 1.0

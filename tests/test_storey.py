@@ -127,5 +127,36 @@ def test_bad_storeys_get_one_line_naming_what_is_wrong(
 
 
 def test_plan_storey_names_the_methods_it_plans_with(monkeypatch, capsys, tmp_path):
-    code, _, err = run_cli(monkeypatch, capsys, "plan-storey", "--method", "rl")
-    assert code == 2 and "astar, rrtstar, ga" in err
+    code, _, err = run_cli(monkeypatch, capsys, "plan-storey", "--method", "joint")
+    assert code == 2 and "astar, rrtstar, ga, rl" in err
+
+
+def test_plan_storey_rl_rolls_every_lift_out_by_the_policy(site, tmp_path, monkeypatch, capsys):
+    from liftpath.site.reach import forward_kinematics, hook_point_for
+
+    small = storey_of(site, ("M07-N00", "M07-S18"))  # each crane's first set-down
+    path, plan_file = save_site(small, tmp_path / "site.json"), tmp_path / "rl.plan.json"
+    code, out, err = run_cli(
+        monkeypatch,
+        capsys,
+        "plan-storey",
+        str(path),
+        "--storey",
+        "7",
+        "--method",
+        "rl",
+        "-o",
+        str(plan_file),
+    )
+    assert code == 0, out + err
+    assert "2 modules" in out and "0 violations" in out
+    plan = load_plan(plan_file)
+    assert plan.method == "rl" and plan.metrics["violations"] == 0
+    for track in plan.cranes:
+        crane, (release,) = small.crane(track.crane), track.events[1::2]
+        module = small.module(release.module)
+        i = int(np.searchsorted(track.t, release.t))
+        hook = forward_kinematics(crane, track.q[i])
+        place = hook_point_for(crane, module, module.place)
+        assert np.linalg.norm(hook - place) <= crane.release_distance + 1e-6
+        assert track.loaded[i - 1] and not track.loaded[i]

@@ -128,7 +128,7 @@ def benchmark_command(
     typer.echo(f"wrote {md_path} and {json_path}")
 
 
-STOREY_METHODS = ("astar", "rrtstar", "ga")
+STOREY_METHODS = ("astar", "rrtstar", "ga", "rl")
 
 
 def plan_storey_command(
@@ -136,7 +136,9 @@ def plan_storey_command(
     storey: Annotated[
         int | None, typer.Option(help="storey to plan; that of the site's current lifts")
     ] = None,
-    method: Annotated[str, typer.Option(help="leg planner: astar, rrtstar or ga")] = "astar",
+    method: Annotated[
+        str, typer.Option(help="astar, rrtstar or ga (leg planners), or rl (a policy's rollouts)")
+    ] = "astar",
     output: Annotated[Path, typer.Option("-o", "--output", help="plan file to write")] = Path(
         "storey.plan.json"
     ),
@@ -144,6 +146,9 @@ def plan_storey_command(
         float, typer.Option(help="planning budget per lift in seconds, a ceiling: most take less")
     ] = 20.0,
     seed: Annotated[int, typer.Option(help="seed of the sampling planners and the GA")] = 0,
+    policy: Annotated[
+        str, typer.Option(help="rl only: a policy folder, 'bundled' or 'scripted'")
+    ] = "bundled",
 ) -> None:
     """Plan every module of a storey, both cranes at once and sequenced, into one liftpath-plan/1
     plan (exit 1 if a lift cannot be planned; nothing is written then)."""
@@ -153,23 +158,23 @@ def plan_storey_command(
     from liftpath.liftplan import save_plan
     from liftpath.plan.lift import PlanConfig
     from liftpath.plan.methods import leg_planner
-    from liftpath.plan.storey import check_places, plan_storey, storey_modules
+    from liftpath.plan.rl import load_policy, policy_lifts
+    from liftpath.plan.storey import check_places, plan_storey, planned_by, storey_modules
 
     if method not in STOREY_METHODS:
-        hint = (
-            " (rl plans single lifts: the learned policy sets a module down within 0.3 m of its"
-            " place, into the one set 0.05 m beside it; docs/planning.md, Limits)"
-            if method == "rl"
-            else ""
-        )
         raise LiftpathError(
-            f"--method: plan-storey plans with {', '.join(STOREY_METHODS)}, not {method!r}{hint}"
+            f"--method: plan-storey plans with {', '.join(STOREY_METHODS)}, not {method!r}"
         )
     if not budget > 0:
         raise LiftpathError(f"--budget: must be positive, got {budget:g}")
     site = _site(site_file)
     storey, modules = storey_modules(site, storey)
     check_places(site, modules)  # bad input fails before any planning
+    if method == "rl":
+        the_policy = load_policy(policy, len(site.cranes))
+        lifts, label = policy_lifts(the_policy), getattr(the_policy, "label", "rl")
+    else:
+        lifts, label = planned_by(leg_planner(method)), method
     progress = Progress(
         TextColumn(f"[bold]storey {storey} · {method}"),
         BarColumn(),
@@ -184,9 +189,9 @@ def plan_storey_command(
         out = plan_storey(
             site,
             storey,
-            leg_planner(method),
+            lifts,
             config,
-            method,
+            label,
             progress=lambda done, _, m: progress.update(task, completed=done, description=m),
         )
     if not out.ok:

@@ -34,7 +34,10 @@ import numpy as np
 
 from liftpath.errors import LiftpathError
 from liftpath.liftplan import CraneTrack, Event, LiftPlan
-from liftpath.site.model import Site
+from liftpath.plan.lift import LiftResult
+from liftpath.plan.storey import LiftMaker, LiftScene
+from liftpath.plan.timing import Chain, Sampled, unwrap_path
+from liftpath.site.model import Obstacle, Site
 
 Policy = Callable[[np.ndarray], np.ndarray]
 
@@ -273,13 +276,108 @@ def rollout_plan(
     through the anti-collision shield if ``shield`` (``liftpath.shield``).
 
     Returns the plan, whether every lift succeeded, why not, and the rollout's wall time [s]."""
-    from liftpath.env import make
     from liftpath.env.tasks import case_study_tasks
 
     lifting = dataclasses.replace(site, current_lifts=tuple(modules))
-    tasks = case_study_tasks(lifting, "c3") if len(site.cranes) == 2 else None
-    if tasks is None:
-        tasks = case_study_tasks(lifting, "c1")
+    tasks = case_study_tasks(lifting, "c3" if len(site.cranes) == 2 else "c1")
+    record, q0, wall = _roll(lifting, tasks, policy, dt, max_steps, shield)
+    steps, n = record["steps"], len(site.cranes)
+    qs = np.concatenate([q0[None], record["q"][:steps]])
+    a = np.concatenate([np.zeros((1, n, 3)), record["action"][:steps]])
+    lo = np.concatenate([np.zeros((1, n), bool), record["loaded"][:steps]])
+    held = np.concatenate([np.zeros((1, n), bool), record["shielded"][:steps]])
+    events = _events(record, dt, n)
+    t = np.arange(len(qs)) * dt
+    tracks = []
+    lifts = {site.crane_index(site.module(m).crane): m for m in modules}
+    for k in range(n):
+        m = lifts.get(k)
+        tracks.append(
+            CraneTrack(
+                crane=site.cranes[k].id,
+                module=m,
+                t=t,
+                q=qs[:, k],
+                action=a[:, k],
+                loaded=lo[:, k],
+                events=tuple(Event(kind, tt, m) for kind, tt in events[k]) if m else (),
+                shielded=held[:, k] if shield else None,
+            )
+        )
+    label = getattr(policy, "label", "rl")
+    metrics = {"shield_interventions": int(np.sum(np.any(held, -1)))} if shield else {}
+    plan = LiftPlan(site=site.name, method=label, dt=dt, cranes=tuple(tracks), metrics=metrics)
+    return plan, bool(record["success"]), _why(record), wall
+
+
+def policy_lift(
+    site: Site,
+    k: int,
+    module: str,
+    q_from: np.ndarray,
+    rest: np.ndarray,
+    obstacles: tuple[Obstacle, ...],
+    policy: Policy,
+    dt: float = 0.5,
+    max_steps: int = 1200,
+) -> LiftResult:
+    """Crane ``k``'s lift of ``module`` by ``policy`` from ``q_from``, the other cranes standing
+    at ``rest`` (n, 3) and ``obstacles`` added to the site (the modules set so far): the lift of
+    ``plan_storey`` for the ``rl`` method, its trajectory the rollout at the control step."""
+    from liftpath.env.tasks import case_study_tasks
+
+    starts = [q_from if j == k else rest[j] for j in range(len(site.cranes))]
+    cranes = tuple(
+        dataclasses.replace(c, start=tuple(float(x) for x in q))
+        for c, q in zip(site.cranes, starts, strict=True)
+    )
+    lifting = dataclasses.replace(
+        site, cranes=cranes, obstacles=site.obstacles + obstacles, current_lifts=(module,)
+    )
+    crane = site.cranes[k]
+    t0 = time.perf_counter()
+    tasks = case_study_tasks(lifting, "c2" if len(cranes) == 2 else "c1")
+    record, q0, _ = _roll(lifting, tasks, policy, dt, max_steps, shield=False)
+    spent = time.perf_counter() - t0
+    if not record["success"]:
+        return LiftResult(crane.id, module, False, reason=f"the policy's lift: {_why(record)}",
+                          planning_time_s=spent)  # fmt: skip
+    q = np.concatenate([q0[None, k], record["q"][: record["steps"], k]])
+    events = dict(_events(record, dt, len(cranes))[k])
+    motion = Sampled(np.arange(len(q)) * dt, unwrap_path(q))
+    v_max, a_max = (np.asarray(x, float) for x in (crane.max_speed, crane.max_accel))
+    return LiftResult(
+        crane.id,
+        module,
+        True,
+        trajectory=Chain((motion,), v_max, a_max),
+        t_pick=events["pick"],
+        t_release=events["release"],
+        planning_time_s=spent,
+    )
+
+
+def policy_lifts(policy: Policy, max_steps: int = 1200) -> LiftMaker:
+    """The storey's lifts (``plan.storey.plan_storey``) rolled out by ``policy``."""
+
+    def lift(
+        site: Site, k: int, module: str, q_from: np.ndarray, scene: LiftScene, config: object
+    ) -> LiftResult:
+        return policy_lift(
+            site, k, module, q_from, scene.rest, scene.obstacles, policy, max_steps=max_steps
+        )
+
+    return lift
+
+
+def _roll(
+    lifting: Site, tasks: object, policy: Policy, dt: float, max_steps: int, shield: bool
+) -> tuple[dict, np.ndarray, float]:
+    """The rollout of ``policy`` on the first task of ``tasks`` (the lifts of ``lifting``): what it
+    recorded (``_rollout``'s buffers on the host), the cranes' start q (n, 3) and its wall time
+    [s] (compilation left out where JAX runs the policy)."""
+    from liftpath.env import make
+
     env, params = make(site=lifting, tasks=tasks, dt=dt, max_steps=max_steps)
     if shield:
         from liftpath.shield import shielded
@@ -292,49 +390,25 @@ def rollout_plan(
         jax.block_until_ready(run(jax_policy[1], params, state, obs))  # compile
         t0 = time.perf_counter()
         record = jax.device_get(run(jax_policy[1], params, state, obs))
-        wall = time.perf_counter() - t0
     else:
         t0 = time.perf_counter()
         record = _stepwise(env, policy, params, state, obs, max_steps)
-        wall = time.perf_counter() - t0
-    steps = record["steps"]
-    q0 = np.asarray(state.q)[None]
-    n = len(site.cranes)
-    qs = np.concatenate([q0, record["q"][:steps]])
-    a = np.concatenate([np.zeros((1, n, 3)), record["action"][:steps]])
-    lo = np.concatenate([np.zeros((1, n), bool), record["loaded"][:steps]])
-    held = np.concatenate([np.zeros((1, n), bool), record["shielded"][:steps]])
+    return record, np.asarray(state.q), time.perf_counter() - t0
+
+
+def _events(record: dict, dt: float, n: int) -> dict[int, list[tuple[str, float]]]:
+    """Each crane's pick and release events (kind, time [s]) of a rollout, in time order."""
     events: dict[int, list[tuple[str, float]]] = {k: [] for k in range(n)}
     for kind, key in (("pick", "attached"), ("release", "released")):
-        for i, k in zip(*np.nonzero(record[key][:steps]), strict=True):
+        for i, k in zip(*np.nonzero(record[key][: record["steps"]]), strict=True):
             events[int(k)].append((kind, (int(i) + 1) * dt))
     for k in events:
         events[k].sort(key=lambda e: e[1])
-    ok = bool(record["success"])
-    reason = (
-        ""
-        if ok
-        else ("a clearance rule was breached" if record["collision"] else "time limit reached")
-    )
-    t = np.arange(len(qs)) * dt
-    q = qs
-    tracks = []
-    lifts = {site.crane_index(site.module(m).crane): m for m in modules}
-    for k in range(n):
-        m = lifts.get(k)
-        tracks.append(
-            CraneTrack(
-                crane=site.cranes[k].id,
-                module=m,
-                t=t,
-                q=q[:, k],
-                action=a[:, k],
-                loaded=lo[:, k],
-                events=tuple(Event(kind, tt, m) for kind, tt in events[k]) if m else (),
-                shielded=held[:, k] if shield else None,
-            )
-        )
-    label = getattr(policy, "label", "rl")
-    metrics = {"shield_interventions": int(np.sum(np.any(held, -1)))} if shield else {}
-    plan = LiftPlan(site=site.name, method=label, dt=dt, cranes=tuple(tracks), metrics=metrics)
-    return plan, ok, reason, wall
+    return events
+
+
+def _why(record: dict) -> str:
+    """Why a rollout failed ("" if it succeeded)."""
+    if record["success"]:
+        return ""
+    return "a clearance rule was breached" if record["collision"] else "time limit reached"

@@ -13,15 +13,15 @@ are resolved by waiting, not by reordering.
 
 **Planning** is prioritised in space-time, one lift at a time, taken in the order in which the
 cranes come free (the crane that is free earlier plans next, ties by crane). A lift's path is
-planned (A*, RRT* or the GA, smoothed and timed optimally) against the site, every module set so
-far (the one the other crane is carrying included: it will stand at its place), the modules on
-the trucks, and the other crane standing where its planned work ends, so that waiting is always
-a way out. Its start is then the shortest wait (bisection, as for two lifts at once) with which
-the separation rule holds along the whole timed motion of both cranes (``certify_timed``). The
-plan is re-checked as a whole with a scene per span between events
-(``liftplan.plan_clearance``).
+planned (A*, RRT* or the GA, smoothed and timed optimally; or rolled out by a policy, ``rl``)
+against the site, every module set so far (the one the other crane is carrying included: it will
+stand at its place), the modules on the trucks, and the other crane standing where its planned
+work ends, so that waiting is always a way out. Its start is then the shortest wait (bisection,
+as for two lifts at once) with which the separation rule holds along the whole timed motion of
+both cranes (``certify_timed``). The plan is re-checked as a whole with a scene per span between
+events (``liftplan.plan_clearance``).
 
->>> storey = plan_storey(site, 7, plan_astar, PlanConfig(budget_s=5))
+>>> storey = plan_storey(site, 7, planned_by(leg_planner("astar")), PlanConfig(budget_s=5))
 >>> storey.plan.metrics["makespan_s"]
 """
 
@@ -51,6 +51,33 @@ WAIT_RESOLUTION_S = 2.0
 """the bisection for a lift's wait stops when it brackets the shortest wait this closely"""
 OVERLAP_M = 0.01
 """two boxes that interpenetrate by more than this occupy the same place"""
+
+
+@dataclass(frozen=True)
+class LiftScene:
+    """What a storey's lift is planned against, beyond the site."""
+
+    checkers: tuple[Checker, Checker]
+    """the empty leg's and the loaded leg's certificates"""
+    rest: np.ndarray
+    """(n, 3) where every crane stands when the lift's crane comes free"""
+    obstacles: tuple[Obstacle, ...]
+    """the modules set so far and the ones waiting on the other crane's truck"""
+
+
+LiftMaker = Callable[[Site, int, str, np.ndarray, LiftScene, PlanConfig], LiftResult]
+"""``lift(site, k, module, q_from, scene, config)``: crane k's lift of ``module`` from q_from"""
+
+
+def planned_by(planner: LegPlanner) -> LiftMaker:
+    """Lifts planned by a leg planner (A*, RRT*, the GA): ``plan.lift.plan_lift``."""
+
+    def lift(
+        site: Site, k: int, module: str, q_from: np.ndarray, scene: LiftScene, config: PlanConfig
+    ) -> LiftResult:
+        return plan_lift(site, k, module, q_from, scene.checkers, planner, config)
+
+    return lift
 
 
 @dataclass
@@ -230,12 +257,13 @@ def _overlap(a: Obstacle, b: Obstacle) -> bool:
 def plan_storey(
     site: Site,
     storey: int | None,
-    planner: LegPlanner,
+    lifts: LiftMaker,
     config: PlanConfig,
     method: str = "astar",
     progress: Callable[[int, int, str], None] | None = None,
 ) -> StoreyOutcome:
-    """Plan every module of ``storey`` (see the module's docstring). ``progress(done, total,
+    """Plan every module of ``storey`` (see the module's docstring), each lift by ``lifts``
+    (``planned_by`` a leg planner, or ``plan.rl.policy_lifts``). ``progress(done, total,
     module)`` is called after each lift."""
     storey, modules = storey_modules(site, storey)
     check_places(site, modules)
@@ -248,7 +276,7 @@ def plan_storey(
     planned: list[StoreyLift] = []
     while any(w.next_module for w in work):
         crane = min((w for w in work if w.next_module), key=lambda w: (w.free_at, w.k))
-        lift, reason = _plan_next(site, crane, work, planned, planner, config, len(planned))
+        lift, reason = _plan_next(site, crane, work, planned, lifts, config, len(planned))
         if lift is None:
             spent = time.perf_counter() - t0
             return StoreyOutcome(None, planned, f"module {crane.next_module}: {reason}", spent)
@@ -303,7 +331,7 @@ def _plan_next(
     crane: CraneWork,
     work: list[CraneWork],
     planned: list[StoreyLift],
-    planner: LegPlanner,
+    lifts: LiftMaker,
     config: PlanConfig,
     n_done: int,
 ) -> tuple[StoreyLift | None, str]:
@@ -314,17 +342,17 @@ def _plan_next(
     rest = np.array([w.pose for w in work])
     empty, loaded = np.zeros(len(work), bool), np.zeros(len(work), bool)
     loaded[crane.k] = True
-    lifts, extra_empty, extra_loaded = _scenes(site, crane, other, planned, module)
+    modules, extra_empty, extra_loaded = _scenes(site, crane, other, planned, module)
     checkers = (
-        Checker(lift_scene(site, lifts, extra_empty), rest, empty),
-        Checker(lift_scene(site, lifts, extra_loaded), rest, loaded),
+        Checker(lift_scene(site, modules, extra_empty), rest, empty),
+        Checker(lift_scene(site, modules, extra_loaded), rest, loaded),
     )
     cfg = dataclasses.replace(config, seed=config.seed + 7919 * n_done)
     rise = _rise(site, crane, checkers[0])
     if isinstance(rise, str):
         return None, f"({c.id}) {rise}"
     q_from = crane.pose if rise is None else rise.waypoints[-1]
-    result = plan_lift(site, crane.k, module, q_from, checkers, planner, cfg)
+    result = lifts(site, crane.k, module, q_from, LiftScene(checkers, rest, extra_loaded), cfg)
     if not result.ok:
         return None, f"({c.id}) {result.reason}"
     if rise is not None:

@@ -127,6 +127,29 @@ class Chain:
         return Chain(self.parts, self.v_max, self.a_max, self.delay + wait)
 
 
+@dataclass(frozen=True)
+class Sampled:
+    """A motion known at its samples (a policy's rollout at the control step), linear between
+    them: the configuration the environment checked at each sample, on its own clock."""
+
+    t: np.ndarray  # (k,) sample times [s], from 0, k >= 2
+    q: np.ndarray  # (k, 3) q at each (slew unwrapped)
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1])
+
+    def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """q (T, 3) (slew wrapped) and velocity (T, 3) at times t; at rest outside the samples."""
+        t = np.clip(np.asarray(t, float), 0.0, self.duration)
+        q = np.stack([np.interp(t, self.t, self.q[:, i]) for i in range(3)], 1)
+        seg = np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, len(self.t) - 2)
+        v = (self.q[seg + 1] - self.q[seg]) / np.diff(self.t)[seg, None]
+        v[t >= self.duration] = 0.0
+        q[:, 0] = wrap(q[:, 0])
+        return q, v
+
+
 def unwrap_path(path: np.ndarray) -> np.ndarray:
     """A path (k, 3) with each slew step the short way round (slew may leave [-π, π))."""
     path = np.array(path, float)
