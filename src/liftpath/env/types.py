@@ -33,17 +33,17 @@ class TaskPool:
     # env.core.parked_ways. None: none anywhere
     neighbours: chex.Array | None = None  # (p, n, NEIGHBOURS, 7) modules already set beside
     # each crane's set-down place, as boxes (FAR_BOX where none): obstacles for every crane.
-    # None: none anywhere
+    # None: none anywhere (no slots: the clearance query then costs what it did without them)
 
     def complete(self) -> TaskPool:
         """The pool with its optional fields that are None filled as ``pack_tasks`` fills them
         (no first observation, none loaded, nothing blocked, no module set beside a place): one
         pytree shape whatever made it."""
         p, n = self.start_q.shape[:2]
-        fill = {"blocked": NO_SECTOR, "start_loaded": False, "neighbours": FAR_BOX}
+        fill = {"blocked": NO_SECTOR, "start_loaded": False}
         filled = {
             name: jnp.broadcast_to(jnp.asarray(fill.get(name, 0.0)), (p, *shape))
-            for name, shape in _row_layout(n)
+            for name, shape in _row_layout(n, 0)
             if getattr(self, name) is None
         }
         return self.replace(**filled) if filled else self
@@ -97,7 +97,8 @@ class EnvState:
     shield: ShieldMemory  # the shield's memory (unused without one)
 
 
-def _row_layout(n: int) -> list[tuple[str, tuple[int, ...]]]:
+def _row_layout(n: int, k: int) -> list[tuple[str, tuple[int, ...]]]:
+    """The fields of a packed task of ``n`` cranes with ``k`` neighbour slots, and their shapes."""
     from liftpath.env.observe import OBS_SIZE
 
     return [
@@ -115,7 +116,7 @@ def _row_layout(n: int) -> list[tuple[str, tuple[int, ...]]]:
         ("start_obs", (n, OBS_SIZE)),
         ("start_loaded", (n,)),
         ("blocked", (n, 2, 2)),
-        ("neighbours", (n, NEIGHBOURS, 7)),
+        ("neighbours", (n, k, 7)),
     ]
 
 
@@ -130,17 +131,19 @@ FAR_BOX = np.array([1.0e5, 1.0e5, 1.0e5, 0.1, 0.1, 0.1, 0.0], np.float32)
 def pack_tasks(pool: TaskPool) -> chex.Array:
     """Every task of a pool as one row (p, F) of float32, so that a reset reads one slice."""
     pool = pool.complete()
-    p, n = pool.start_q.shape[:2]
+    p, n, k = pool.neighbours.shape[:3]
     columns = [
-        jnp.asarray(getattr(pool, name), jnp.float32).reshape(p, -1) for name, _ in _row_layout(n)
+        jnp.asarray(getattr(pool, name), jnp.float32).reshape(p, -1)
+        for name, _ in _row_layout(n, k)
     ]
     return jnp.concatenate(columns, -1)
 
 
 def unpack_task(row: chex.Array, n: int) -> TaskPool:
     """One packed row back to a task (a TaskPool without the leading axis)."""
+    without = sum(int(np.prod(shape)) for _, shape in _row_layout(n, 0))
     fields, start = {}, 0
-    for name, shape in _row_layout(n):
+    for name, shape in _row_layout(n, (row.shape[-1] - without) // (7 * n)):
         size = int(np.prod(shape))
         fields[name] = row[start : start + size].reshape(shape)
         start += size
