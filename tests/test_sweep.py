@@ -129,3 +129,16 @@ def test_a_larger_cap_keeps_more_obstacles(site, cap):
     small = sweep_tables(site.cranes, site.obstacles, (8.0, 3.6, 3.0), cap=2.0)
     large = sweep_tables(site.cranes, site.obstacles, (8.0, 3.6, 3.0), cap=cap)
     assert large.load.shape[-1] >= small.load.shape[-1]
+
+
+def test_sites_a_few_obstacles_apart_get_tables_of_one_shape(site):
+    from liftpath.scene import module_obstacle
+
+    shapes = set()
+    for k in range(3):  # a storey's lifts, each beside one more set module
+        placed = tuple(module_obstacle(site, m.id, "place") for m in site.modules[:k])
+        more = dataclasses.replace(site, obstacles=site.obstacles + placed)
+        tables = sweep_tables(more.cranes, more.obstacles, (8.0, 3.6, 3.0), cap=CAP)
+        shapes.add(tables.obstacles.shape)
+        assert tables.obstacles.shape[1] > len(more.obstacles)  # the far-away padding row
+    assert len(shapes) == 1

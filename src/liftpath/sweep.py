@@ -202,6 +202,9 @@ def sweep_tables(
         ]
     n = len(cranes)
     widths = [(c.trolley_range[1] - c.trolley_range[0]) / bands for c in cranes]
+    # far-away rows up to a multiple of LANES: sites a few obstacles apart (a storey's lifts,
+    # each beside one more set module) share their compilations
+    comp = np.concatenate([comp, np.repeat(comp[-1:], -len(comp) % LANES, 0)])
     return SweepTables(
         obstacles=jnp.asarray(comp.T),  # component-major: see ``capped_clearance``
         load=jnp.asarray(_pad(load, (n, sectors, bands), m)),
