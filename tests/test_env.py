@@ -385,7 +385,11 @@ def test_a_collision_costs_the_shaped_reward_a_constant():
 def test_the_way_in_goes_through_the_approach_corridor_and_over_the_site():
     from types import SimpleNamespace
 
-    params = SimpleNamespace(rules=jnp.array([0.6, 2.0, 0.5, 4.0, 0.0]), travel_z=jnp.array([30.0]))
+    params = SimpleNamespace(
+        rules=jnp.array([0.6, 2.0, 0.5, 4.0, 0.0]),
+        travel_z=jnp.array([30.0]),
+        reward=RewardConfig(),
+    )
     target = jnp.array([[0.0, 0.0, 10.0]])
     beside = jnp.array([[3.0, 0.0, 10.0]])  # level with the target, 3 m off: round by the top
     way, straight, under = np.asarray(_way_in(params, target, beside))[0]
@@ -395,6 +399,9 @@ def test_the_way_in_goes_through_the_approach_corridor_and_over_the_site():
     above = jnp.array([[0.2, 0.0, 16.0]])  # inside the corridor: straight down, no travel height
     way, _, under = np.asarray(_way_in(params, target, above))[0]
     assert (way, under) == pytest.approx((np.hypot(0.2, 6.0), 0.0))
+    plumb = SimpleNamespace(**vars(params) | {"reward": RewardConfig(plumb=3.0)})
+    way = np.asarray(_way_in(plumb, target, above))[0, 0]  # off the axis counts 3x more
+    assert way == pytest.approx(np.hypot(0.2, 6.0) + 3.0 * 0.2)
     far = jnp.array([[40.0, 0.0, 26.0]])  # across the site: 4 m under the travel height
     assert np.asarray(_way_in(params, target, far))[0, 2] == pytest.approx(4.0)
 
@@ -402,7 +409,11 @@ def test_the_way_in_goes_through_the_approach_corridor_and_over_the_site():
 def test_the_way_in_goes_the_long_way_round_a_parked_crane_that_blocks_the_short_one():
     from types import SimpleNamespace
 
-    params = SimpleNamespace(rules=jnp.array([0.6, 2.0, 0.5, 4.0, 0.0]), travel_z=jnp.array([0.0]))
+    params = SimpleNamespace(
+        rules=jnp.array([0.6, 2.0, 0.5, 4.0, 0.0]),
+        travel_z=jnp.array([0.0]),
+        reward=RewardConfig(),
+    )
     q = jnp.array([[0.0, 30.0, 40.0]])  # a crane at the origin: its hook at (30, 0, 10)
     hook, target = jnp.array([[30.0, 0.0, 10.0]]), jnp.array([[0.0, 30.0, 10.0]])
     goal_q = jnp.array([[np.pi / 2, 30.0, 40.0]])

@@ -206,7 +206,8 @@ def _way_in(
     travel height away from the target.
 
     The way goes in through the approach corridor (rules: its radius and height): outside the
-    corridor's radius, the distance to the corridor's top over the target plus its height. The
+    corridor's radius, the distance to the corridor's top over the target plus its height; inside
+    it, the straight distance plus ``RewardConfig.plumb`` times the distance off its axis. The
     shaping reward measures progress along it, so that a hook lowered beside its target (where
     the waiting module or the storey below is in the way) has not come closer. Away from the
     target (``TRAVEL_NEAR_M`` and ``TRAVEL_FADE_M`` in plan) the hook should be at its travel
@@ -220,7 +221,7 @@ def _way_in(
     plan = jnp.linalg.norm(target[:, :2] - hook[:, :2], axis=-1)
     top = target.at[:, 2].add(height)
     around = jnp.linalg.norm(top - hook, axis=-1) + height
-    way = jnp.where(plan > radius, around, straight)
+    way = jnp.where(plan > radius, around, straight + params.reward.plumb * plan)
     if leg is not None:
         goal_q, sector = leg
         blocked = sector_on_short_way(sector, q[:, 0], goal_q[:, 0])

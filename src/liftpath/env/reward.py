@@ -21,7 +21,8 @@ set-down point; φ, r, h errors are target minus current):
 | CR_h | ``travel * (u - u')`` | its climb [m] to its travel height away from the target |
 
 w and w' are the lengths of the hook's way in to its target (the one it had before the step),
-before and after the step: through the approach corridor over the target (``env.core._way_in``);
+before and after the step: through the approach corridor over the target (``env.core._way_in``;
+inside it, ``plumb`` metres more for each metre off its axis);
 d and d' its straight distances. u and u' how far the hook is under its travel height
 (``EnvParams.travel_z``: a module hanging there clears every obstacle on site), counted away from
 the target only: beyond 2 m in plan, in full beyond 5 m (``env.core.TRAVEL_NEAR_M``,
@@ -96,6 +97,10 @@ class RewardConfig:
     """CR_f distance scale [m]"""
     travel: float = 0.0
     """CR_h coefficient [1/m] on the climb to the travel height away from the target"""
+    plumb: float = 0.0
+    """[m of way per m] inside the approach corridor, how much longer CR_p counts the hook's way
+    in for each metre it is off the corridor's axis: above 0, centring over the target pays
+    before coming down (set-downs between set modules, a few centimetres apart)"""
     c_budget: float = 1.0
     """multiple of the step budget (steps left x the largest step penalty) a collision costs"""
 
