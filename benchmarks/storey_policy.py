@@ -65,7 +65,8 @@ def main() -> None:
             rows.append(_lift(site, k, module, before, policy) | {"crane": crane.id, "order": r})
             print(rows[-1], flush=True)
     failed = [x for x in rows if not x["ok"]]
-    at_end = [x for x in failed if x.get("breach_s") == x.get("end_s")]
+    breached = [x for x in failed if "breach_s" in x]
+    at_end = [x for x in breached if x["breach_s"] == x["end_s"]]
     lines = [
         f"Case study, storey {storey}: {len(rows)} lifts, `--policy {a.policy}`, each alone from "
         "the cranes' starts (the other crane idle), the modules before it in the far-side order "
@@ -86,9 +87,10 @@ def main() -> None:
             for x in rows
         ),
         "",
-        f"{len(rows) - len(failed)} of {len(rows)} lifts succeed; {len(at_end)} of the "
-        f"{len(failed)} that fail breach at their last step (a breach ends the episode). "
-        "docs/planning.md (Limits) says what this means for `plan-storey --method rl`.",
+        f"{len(rows) - len(failed)} of {len(rows)} lifts succeed. Of the {len(failed)} that "
+        f"fail, {len(breached)} breach a rule ({len(at_end)} at their last step: a breach ends "
+        f"the episode) and {len(failed) - len(breached)} run out of time. docs/planning.md "
+        "(Limits) says what this means for `plan-storey --method rl`.",
     ]
     print("\n".join(lines))
     if not a.no_record:
