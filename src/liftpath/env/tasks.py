@@ -263,18 +263,15 @@ def _set_neighbours(site: Site, lifts: list[Module | None], rng: np.random.Gener
     for k, lift in enumerate(lifts):
         if lift is None:
             continue
-        here = np.asarray(lift.place.position[:2])
-
-        def apart(m: Module, lift: Module = lift, here: np.ndarray = here) -> float:
+        near = []
+        for m in site.modules:
             reach = (max(m.size[:2]) + max(lift.size[:2])) / 2 + NEIGHBOUR_GAP_M
-            d = float(np.hypot(*(np.asarray(m.place.position[:2]) - here)))
-            return d if d <= reach and m.place.position[2] == lift.place.position[2] else np.inf
-
-        near = sorted((apart(m), m.id) for m in site.modules if m.id not in lifted)
-        beside = [site.module(i) for d, i in near[:NEIGHBOURS] if d < np.inf]
-        for j, m in enumerate(beside):
+            d = math.dist(m.place.position[:2], lift.place.position[:2])
+            if m.storey == lift.storey and m.id not in lifted and d <= reach:
+                near.append((d, m.id))
+        for j, (_, module_id) in enumerate(sorted(near)[:NEIGHBOURS]):
             if rng.random() < 0.5:
-                boxes[k, j] = _module_box(m, 1)
+                boxes[k, j] = _module_box(site.module(module_id), 1)
     return boxes
 
 

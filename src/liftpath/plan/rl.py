@@ -337,11 +337,11 @@ def policy_lift(
     crane = site.cranes[k]
     t0 = time.perf_counter()
     tasks = case_study_tasks(lifting, "c2" if len(cranes) == 2 else "c1")
-    record, q0, _ = _roll(lifting, tasks, policy, dt, max_steps, shield=False)
+    record, q0, _ = _roll(lifting, tasks, policy, dt, max_steps, shield=False, timed=False)
     spent = time.perf_counter() - t0
     if not record["success"]:
-        return LiftResult(crane.id, module, False, reason=f"the policy's lift: {_why(record)}",
-                          planning_time_s=spent)  # fmt: skip
+        why = f"the policy's lift: {_why(record)}"
+        return LiftResult(crane.id, module, False, reason=why, planning_time_s=spent)
     q = np.concatenate([q0[None, k], record["q"][: record["steps"], k]])
     events = dict(_events(record, dt, len(cranes))[k])
     motion = Sampled(np.arange(len(q)) * dt, unwrap_path(q))
@@ -371,11 +371,17 @@ def policy_lifts(policy: Policy, max_steps: int = 1200) -> LiftMaker:
 
 
 def _roll(
-    lifting: Site, tasks: object, policy: Policy, dt: float, max_steps: int, shield: bool
+    lifting: Site,
+    tasks: object,
+    policy: Policy,
+    dt: float,
+    max_steps: int,
+    shield: bool,
+    timed: bool = True,
 ) -> tuple[dict, np.ndarray, float]:
-    """The rollout of ``policy`` on the first task of ``tasks`` (the lifts of ``lifting``): what it
+    """The rollout of ``policy`` on ``tasks`` (a pool of one: the lifts of ``lifting``): what it
     recorded (``_rollout``'s buffers on the host), the cranes' start q (n, 3) and its wall time
-    [s] (compilation left out where JAX runs the policy)."""
+    [s]; where JAX runs the policy and ``timed``, a second run after the one that compiles."""
     from liftpath.env import make
 
     env, params = make(site=lifting, tasks=tasks, dt=dt, max_steps=max_steps)
@@ -387,7 +393,8 @@ def _roll(
     jax_policy = getattr(policy, "jax_policy", None)
     if jax_policy is not None:
         run = functools.partial(_rollout, env, jax_policy[0], max_steps)
-        jax.block_until_ready(run(jax_policy[1], params, state, obs))  # compile
+        if timed:
+            jax.block_until_ready(run(jax_policy[1], params, state, obs))  # compile
         t0 = time.perf_counter()
         record = jax.device_get(run(jax_policy[1], params, state, obs))
     else:
