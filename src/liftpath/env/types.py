@@ -40,9 +40,9 @@ class TaskPool:
         (no first observation, none loaded, nothing blocked, no module set beside a place): one
         pytree shape whatever made it."""
         p, n = self.start_q.shape[:2]
-        fill = {"blocked": NO_SECTOR, "start_loaded": False}
+        fill = {"blocked": (NO_SECTOR, jnp.float32), "start_loaded": (False, bool)}
         filled = {
-            name: jnp.broadcast_to(jnp.asarray(fill.get(name, 0.0)), (p, *shape))
+            name: jnp.full((p, *shape), *fill.get(name, (0.0, jnp.float32)))
             for name, shape in _row_layout(n, 0)
             if getattr(self, name) is None
         }
