@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from conftest import run_cli
-from liftpath.env.core import initial_state, task_fields
+from liftpath.env.core import commanded, initial_state, task_fields
 from liftpath.env.factory import make
 from liftpath.env.types import ShieldMemory
 from liftpath.learn.evaluate import random_policy, run_episodes, summarise
@@ -19,6 +19,7 @@ from liftpath.shield import (
     _choose,
     _envelopes,
     _options,
+    _quick_test,
     envelope,
     shield_command,
     shielded,
@@ -31,6 +32,14 @@ def guarded(site):
     return env, shielded(env, site), params
 
 
+def remembered(senv, params, s):
+    """``s`` with its clearances in the shield's memory, as a step leaves them (the quick test
+    then has them to go by)."""
+    clr = senv.clearance(params, s)
+    seen = s.shield.seeing(s.t, s.q, clr.external, clr.exempt, clr.internal)
+    return s.replace(shield=seen)
+
+
 @pytest.fixture(scope="module")
 def checks(guarded):
     """Jitted: a state from draws, whether it is safe, and one shielded step from it."""
@@ -39,7 +48,7 @@ def checks(guarded):
     brake = jnp.zeros((2, 3))
 
     @jax.jit
-    def state_at(task, along, offset, speed, loaded):
+    def state_at(task, along, offset, speed, loaded, remember=False):
         s = initial_state(params, task)
         # somewhere on the way start -> pick -> place, nudged: near the site and the other crane
         legs = jnp.where(
@@ -50,7 +59,8 @@ def checks(guarded):
         )
         q = jnp.clip(legs + offset, params.cranes.q_min, params.cranes.q_max)
         v = speed * params.cranes.v_max
-        return s.replace(q=q, v=v, loaded=loaded & (along >= 1.0))
+        s = s.replace(q=q, v=v, loaded=loaded & (along >= 1.0))
+        return jax.lax.cond(remember, lambda: remembered(senv, params, s), lambda: s)
 
     @jax.jit
     def is_safe(s):
@@ -79,6 +89,7 @@ draws = st.tuples(
     st.lists(unit, min_size=6, max_size=6),
     st.lists(st.booleans(), min_size=2, max_size=2),
     st.lists(unit, min_size=6, max_size=6),
+    st.booleans(),
 )
 
 
@@ -86,7 +97,7 @@ draws = st.tuples(
 @given(draws)
 def test_from_any_safe_state_and_any_command_the_shielded_next_state_is_safe(checks, draw):
     state_at, is_safe, shielded_step, _ = checks
-    task, along, offset, speed, loaded, action = draw
+    task, along, offset, speed, loaded, action, remember = draw
     offset = np.asarray(offset, np.float32).reshape(2, 3) * np.array([0.3, 4.0, 4.0], np.float32)
     s = state_at(
         jnp.int32(task),
@@ -94,6 +105,7 @@ def test_from_any_safe_state_and_any_command_the_shielded_next_state_is_safe(che
         jnp.asarray(offset),
         jnp.asarray(speed).reshape(2, 3),
         jnp.asarray(loaded),
+        jnp.asarray(remember),
     )
     if not bool(is_safe(s)):
         return  # the property speaks of safe states only
@@ -153,6 +165,42 @@ def test_two_simulations_judge_every_option_as_its_own_whole_envelope_does(guard
     np.testing.assert_array_equal(fast, whole)
     assert (~whole[:, 0]).mean() > 0.01  # the commands together are sometimes refused,
     assert (~whole[:, 1:]).any(axis=0).all()  # and each crane's alone sometimes
+
+
+def test_the_quick_checks_choose_what_checking_every_option_exactly_chooses(guarded):
+    """Random commands from the same starts, through the shield as it runs (the quick test, the
+    exact checks only where it fails) and through exact checks of every option at every step:
+    the same commands at every step. Where the quick test passes, the exact envelope of the
+    commands keeps every rule with at least the test's bound as its margin."""
+    _, senv, params = guarded
+    exact = dataclasses.replace(senv, guard=dataclasses.replace(senv.guard, quick=False))
+    first = jax.vmap(lambda i: initial_state(params, i % 32))(jnp.arange(64))
+
+    def rollout(env):
+        step = jax.vmap(env.step, in_axes=(0, 0, 0, None))
+
+        def visit(s, k):
+            commands = jax.random.uniform(k, (64, 2, 3), minval=-1.0, maxval=1.0)
+            out = step(jax.random.split(k, 64), s, commands, params)
+            return out[1], (s, commands, out[5]["shield_command"])
+
+        return jax.lax.scan(visit, first, jax.random.split(jax.random.PRNGKey(2), 40))[1]
+
+    def bounds(s, action):
+        wanted = commanded(s, action)
+        clear, bound = _quick_test(senv, params, s, wanted)
+        ok, margin = envelope(senv, params, s, wanted)
+        return clear, bound, ok, margin, _envelopes(senv, params, s, wanted)[0]
+
+    states, actions, quick = jax.jit(rollout, static_argnums=0)(senv)
+    _, _, checked = jax.jit(rollout, static_argnums=0)(exact)
+    np.testing.assert_array_equal(np.asarray(quick), np.asarray(checked))
+    flat = jax.tree_util.tree_map(lambda x: x.reshape(-1, *x.shape[2:]), (states, actions))
+    clear, bound, ok, margin, safe = (np.asarray(x) for x in jax.jit(jax.vmap(bounds))(*flat))
+    assert 0.2 < clear.mean() < 0.9  # each way taken often
+    assert ok[clear].all() and (margin[clear] >= bound[clear] - 1e-4).all()
+    assert (bound[clear] > senv.guard.rules.slow_down_m).all()
+    assert (~safe[:, 0] & ~clear).sum() > 0  # and the commands together sometimes refused
 
 
 def test_the_cranes_alone_are_checked_against_the_other_cranes_resting_module(guarded):

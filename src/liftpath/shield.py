@@ -25,13 +25,17 @@ command, linearly from full speed at ``slow_down_m`` to ``slow_down_speed`` at t
 
 from __future__ import annotations
 
+import functools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import chex
 import jax
 import jax.numpy as jnp
 
+from liftpath.crane.kinematics import hook_position, step_motion
+from liftpath.crane.parts import HOOK_HALF_WIDTH
 from liftpath.env.core import DualCraneEnv, commanded, task_fields, transition
 from liftpath.env.types import EnvParams, EnvState, ShieldMemory
 from liftpath.errors import LiftpathError
@@ -48,6 +52,9 @@ class ShieldConfig:
     rules: ShieldRules
     horizon: int
     """control steps predicted: one at the command, then braking from top speed to a stop"""
+    quick: bool = True
+    """decide by the cheapest check that suffices (``_checked_envelopes``); false: check every
+    option's envelope exactly at every step (the same commands, several times slower)"""
 
     @classmethod
     def for_site(cls, site: Site, dt: float = 0.5) -> ShieldConfig:
@@ -82,12 +89,28 @@ class ShieldedEnv(DualCraneEnv):
     ) -> tuple:
         command, state, intervened = shield_command(self, params, state, action)
         out = DualCraneEnv.step(self, key, state, command, params)
-        return *out[:5], out[5] | {"shield_intervened": intervened, "shield_command": command}
+        return _remembered(out, intervened, command)
 
     def step_no_reset(self, state: EnvState, action: chex.Array, params: EnvParams) -> tuple:
         command, state, intervened = shield_command(self, params, state, action)
         out = DualCraneEnv.step_no_reset(self, state, command, params)
-        return *out[:5], out[5] | {"shield_intervened": intervened, "shield_command": command}
+        return _remembered(out, intervened, command)
+
+
+def _remembered(out: tuple, intervened: chex.Array, command: chex.Array) -> tuple:
+    """A step's output with the clearances it found kept in the shield's memory (keyed by the
+    step and configuration they belong to: a new episode's start matches neither) and the
+    shield's flags in ``info``."""
+    obs, state, reward, terminated, truncated, info = out
+    seen = state.shield.seeing(
+        info["episode_length"],
+        info["q"],
+        info["external_clearance"],
+        info["in_corridor"],
+        info["internal_clearance"],
+    )
+    info = info | {"shield_intervened": intervened, "shield_command": command}
+    return obs, state.replace(shield=seen), reward, terminated, truncated, info
 
 
 def shielded(env: DualCraneEnv, site: Site, dt: float = 0.5) -> ShieldedEnv:
@@ -111,7 +134,11 @@ def shield_command(
     asked = commanded(state, action)
     wanted = jnp.where((mem.backing > 0)[:, None], mem.retreat, asked * _slow_down(cfg, mem))
     options = _options(wanted)  # (C, n, 3), every crane braking last
-    safe, margin = _envelopes(env, params, state, wanted)
+    if cfg.quick:
+        clear, bound = _quick_test(env, params, state, wanted)
+        safe, margin = _checked_envelopes(env)(clear, bound, params, state, wanted)
+    else:
+        safe, margin = _envelopes(env, params, state, wanted)
     choice = _choose(cfg, params, state, safe)
     command = options[choice]
     held = jnp.any(jnp.abs(wanted - command) > 0, -1)
@@ -194,6 +221,138 @@ def _envelopes(
     steps = jnp.arange(cfg.horizon)
     _, (ok, margin) = jax.lax.scan(step, (state, state), steps)
     return jnp.all(ok, 0), jnp.min(margin, 0)
+
+
+def _quick_test(
+    env: ShieldedEnv, params: EnvParams, state: EnvState, wanted: chex.Array
+) -> tuple[chex.Array, chex.Array]:
+    """Whether every crane's envelope of ``wanted`` stays, by a bound alone, beyond the slow-down
+    zone (every option then passes, and the first is chosen at full speed: what the exact
+    check would choose), and the bound on each crane's least margin in it (n,).
+
+    The bound needs no clearance query: from the clearances the environment found in this
+    state (``ShieldMemory.seen_*``), each crane's parts move at most the distance its axes can
+    travel in the envelope (the command's step, then braking: v^2 / 2a and a rounding of the
+    steps), the slew's share scaled by the farthest radius of the parts that are checked. It
+    holds only where no hook can attach or release and no load enter an approach corridor in
+    the envelope: those change the parts themselves.
+    """
+    cfg, cranes, dt = env.guard, params.cranes, params.dt
+    rules, _ = _stop_zone(env, params)
+    mem, t = state.shield, task_fields(state)
+    q1, v1 = step_motion(cranes, state.q, state.v, wanted, dt)
+    a = cranes.a_max
+    travel = jnp.abs(q1 - state.q) + v1**2 / (2 * a) + a * dt**2 / 8 + 1e-3  # (n, 3) per axis
+    r = state.q[:, 1] + travel[:, 1]
+    load = 0.5 * jnp.hypot(t.load_size[:, 0], t.load_size[:, 1])
+    hanging = r + jnp.maximum(load, math.sqrt(2) * HOOK_HALF_WIDTH)
+    jibs = jnp.maximum(jnp.maximum(cranes.jib_length, cranes.counter_jib_length), r)
+    upper = jnp.maximum(
+        hanging, jnp.hypot(jibs + cranes.geom("trolley_length"), cranes.geom("jib_width"))
+    )
+    moved_by = lambda radius: radius * travel[:, 0] + travel[:, 1] + travel[:, 2]  # noqa: E731
+    site_reach = moved_by(upper if _upper_checked(env, params) else hanging)
+    site = jnp.where(t.present, mem.seen_site - rules[0] - site_reach, jnp.inf)
+    apart = mem.seen_apart - rules[1] - jnp.sum(jnp.where(t.present, moved_by(upper), 0.0))
+    bound = jnp.minimum(site, apart)
+
+    hook = hook_position(cranes, state.q)[:, None, :2]
+    to_corridors = jnp.min(jnp.linalg.norm(hook - t.corridors[..., :2], axis=-1), -1)
+    events = jnp.maximum(rules[2], jnp.maximum(cranes.attach_distance, cranes.release_distance))
+    changing = (t.active & ~state.done) | state.loaded
+    steady = ~changing | (to_corridors > site_reach + events)
+    seen = (mem.seen_t == state.t) & jnp.all(mem.seen_q == state.q)
+    clear = seen & jnp.all(steady) & jnp.all(bound > cfg.rules.slow_down_m)
+    return clear, bound
+
+
+def _upper_checked(env: ShieldedEnv, params: EnvParams) -> bool:
+    """Whether the site's query checks the jibs against anything but the other crane."""
+    return params.sweep.upper.shape[-1] > 0 or env.plan.upper_meets_modules
+
+
+CHUNK = 16
+"""the exact checks of a batch run in chunks of 1/CHUNK of it (at least 16 environments)"""
+
+
+@functools.cache
+def _checked_envelopes(env: ShieldedEnv) -> jax.custom_batching.custom_vmap:
+    """``_envelopes``, by the cheapest check that decides the shield's choice: where the quick
+    test passes, every option is safe with the test's bound as the margin; else where every
+    crane's command is safe (``envelope``), the others are not needed; else all of them.
+
+    Over a batch each check runs only for the environments that need it, gathered in chunks,
+    so its cost follows how many come near something (about half of them with random commands
+    in stage C3, and one in fifty of those is refused its command).
+    """
+    first = functools.partial(envelope, env)
+    every = functools.partial(_envelopes, env)
+
+    @jax.custom_batching.custom_vmap
+    def checked(
+        clear: chex.Array, bound: chex.Array, params: EnvParams, state: EnvState, wanted: chex.Array
+    ) -> tuple[chex.Array, chex.Array]:
+        def exact() -> tuple:
+            ok, margin = first(params, state, wanted)
+            return jax.lax.cond(
+                ok, lambda: _all_safe(margin, shape), lambda: every(params, state, wanted)
+            )
+
+        shape = jax.eval_shape(every, params, state, wanted)
+        return jax.lax.cond(clear, lambda: _all_safe(bound, shape), exact)
+
+    @checked.def_vmap
+    def batched(
+        size: int,
+        in_batched: tuple,
+        clear: chex.Array,
+        bound: chex.Array,
+        params: EnvParams,
+        state: EnvState,
+        wanted: chex.Array,
+    ) -> tuple:
+        axes = tuple(jax.tree_util.tree_map(lambda b: 0 if b else None, in_batched)[2:])
+        args = (params, state, wanted)
+        shape = jax.eval_shape(jax.vmap(every, in_axes=axes), *args)
+        if not in_batched[0] or any(jax.tree_util.tree_leaves(in_batched[2])):
+            out = jax.vmap(every, in_axes=axes)(*args)  # batched parameters: nothing to gather
+            return _where(clear, _all_safe(bound, shape), out), (True, True)
+        ok, margin = _on_rows(first, ~clear, args, axes, size // CHUNK)
+        rest = _on_rows(every, ~clear & ~ok, args, axes, size // (4 * CHUNK))
+        out = _where(clear | ok, _all_safe(jnp.where(clear[:, None], bound, margin), shape), rest)
+        return out, (True, True)
+
+    return checked
+
+
+def _on_rows(fn: Callable, rows: chex.Array, args: tuple, axes: tuple, chunk: int) -> tuple:
+    """``jax.vmap(fn)`` over the batch ``args`` (batched along ``axes``), run only where ``rows``
+    (in chunks of ``chunk``, at least 16); zeros elsewhere."""
+    size, chunk = rows.shape[0], max(16, chunk)
+    everyone = jax.vmap(fn, in_axes=axes)
+    waiting = jnp.nonzero(rows, size=size + chunk, fill_value=0)[0]
+
+    def run(i: chex.Array, out: tuple) -> tuple:
+        idx = jax.lax.dynamic_slice(waiting, (i * chunk,), (chunk,))
+        part = jax.tree_util.tree_map(lambda x, ax: x if ax is None else x[idx], args[1:], axes[1:])
+        got = everyone(args[0], *part)
+        return tuple(o.at[idx].set(x) for o, x in zip(out, got, strict=True))
+
+    empty = tuple(jnp.zeros(s.shape, s.dtype) for s in jax.eval_shape(everyone, *args))
+    return jax.lax.fori_loop(0, (jnp.sum(rows) + chunk - 1) // chunk, run, empty)
+
+
+def _all_safe(margin: chex.Array, shape: tuple) -> tuple[chex.Array, chex.Array]:
+    """``_envelopes``' output (of ``shape``) with every option safe and ``margin`` (n,) for each."""
+    safe, margins = shape
+    return jnp.ones(safe.shape, bool), jnp.broadcast_to(margin[..., None, :], margins.shape)
+
+
+def _where(pick: chex.Array, a: tuple, b: tuple) -> tuple:
+    """Per environment (``pick`` (batch,)), ``a`` where true, else ``b``."""
+    return jax.tree_util.tree_map(
+        lambda x, y: jnp.where(pick.reshape(pick.shape + (1,) * (x.ndim - 1)), x, y), a, b
+    )
 
 
 def _stop_zone(env: ShieldedEnv, params: EnvParams) -> tuple[chex.Array, EnvParams]:

@@ -72,6 +72,11 @@ class ShieldMemory:
     held: chex.Array  # (n,) bool: the shield braked the crane instead of its command
     backing: chex.Array  # (n,) int32 control steps of backing off left
     retreat: chex.Array  # (n, 3) the command the crane backs off with
+    # the clearances the environment found at its last step, for the shield's quick test:
+    seen_t: chex.Array  # () int32 the step they belong to (-1: none)
+    seen_q: chex.Array  # (n, 3) the configuration they belong to
+    seen_site: chex.Array  # (n,) least distance to the site [m], at most the cap; -inf: unusable
+    seen_apart: chex.Array  # () least distance between the cranes [m], at most the internal cap
 
     @classmethod
     def fresh(cls, n: int) -> ShieldMemory:
@@ -81,6 +86,28 @@ class ShieldMemory:
             held=jnp.zeros((n,), bool),
             backing=jnp.zeros((n,), jnp.int32),
             retreat=jnp.zeros((n, 3)),
+            seen_t=jnp.int32(-1),
+            seen_q=jnp.zeros((n, 3)),
+            seen_site=jnp.full((n,), -jnp.inf),
+            seen_apart=jnp.float32(-jnp.inf),
+        )
+
+    def seeing(
+        self,
+        t: chex.Array,
+        q: chex.Array,
+        external: chex.Array,
+        exempt: chex.Array,
+        internal: chex.Array,
+    ) -> ShieldMemory:
+        """This memory keeping the clearances found at step ``t`` in configuration ``q``: the
+        least distances to the site (n,) (unusable where the load is ``exempt``, inside its
+        corridor) and between the cranes (n_pairs,)."""
+        return self.replace(
+            seen_t=t,
+            seen_q=q,
+            seen_site=jnp.where(exempt, -jnp.inf, external),
+            seen_apart=jnp.min(internal, initial=jnp.inf),
         )
 
 
