@@ -7,13 +7,15 @@ Three measurements on the case study, stage C3 (both cranes moving), through the
   clearance rule (the shield must leave none), least clearances, steps it changed;
 - the bundled policy, 1,000 held-out episodes, without and with it: success, collisions, lift time;
 - dual-crane steps per second of the environment without and with it (random actions, 4,096
-  environments, a jitted scan), and their ratio.
+  environments, a jitted scan), and with it checking every option exactly at every step
+  (``ShieldConfig.quick`` false), and their ratios.
 
 Run: python benchmarks/shield.py [--quick]
 """
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 
 import jax
@@ -68,16 +70,21 @@ def main() -> None:
         lines.append(row("bundled (the plain network PPO learned)", shield, m))
         print(lines[-1], flush=True)
     env, params = lenv.make(site=site, stage="c3", n_tasks=256, seed=0)
+    guarded = shielded(env, site)
+    exact = dataclasses.replace(guarded, guard=dataclasses.replace(guarded.guard, quick=False))
     plain = steps_per_second(env, params, 4096, 1)
-    guarded_rate = steps_per_second(shielded(env, site), params, 4096, 1)
+    guarded_rate = steps_per_second(guarded, params, 4096, 1)
+    exact_rate = steps_per_second(exact, params, 4096, 1)
     lines += [
         "",
         f"Throughput, stage C3, 4,096 environments, random actions: {plain:,.0f} dual-crane "
         f"steps/s without the shield, {guarded_rate:,.0f} with it "
-        f"({guarded_rate / plain:.1%} of the environment's own). For every step the shield "
-        f"predicts {guarded.guard.horizon} control steps of two simulations (every crane as "
-        "commanded, then braking; every crane braking), with one clearance query of the first "
-        "and two of the cranes alone, each crane's envelope beside the other braking.",
+        f"({guarded_rate / plain:.1%} of the environment's own), {exact_rate:,.0f} with every "
+        f"option checked exactly at every step (`quick: false`, {exact_rate / plain:.1%}; the "
+        f"same commands): the quick checks pay {guarded_rate / exact_rate:.1f}x. An exact "
+        f"check predicts {guarded.guard.horizon} control steps of two simulations (every "
+        "crane as commanded, then braking; every crane braking), with one clearance query of "
+        "the first and two of the cranes alone, each crane's envelope beside the other braking.",
     ]
     print("\n".join(lines[-2:]))
     if not quick:
