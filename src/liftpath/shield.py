@@ -21,6 +21,12 @@ stand held, the other backs off (its command reversed) for ``back_off_steps`` st
 
 The slow-down zone: the least margin of the envelope accepted at one step scales the next
 command, linearly from full speed at ``slow_down_m`` to ``slow_down_speed`` at the stop zone.
+
+Cheap where nothing is near (``_checked_envelopes``): a bound from the clearances the
+environment measured at its last step decides most steps without a query, the commands' own
+envelope most of the rest, and every option is checked only where the commands are refused;
+over a batch each check runs only for the environments that need it. The commands are those of
+checking every option at every step (``ShieldConfig.quick`` false).
 """
 
 from __future__ import annotations
