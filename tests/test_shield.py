@@ -167,11 +167,15 @@ def test_two_simulations_judge_every_option_as_its_own_whole_envelope_does(guard
     assert (~whole[:, 1:]).any(axis=0).all()  # and each crane's alone sometimes
 
 
-def test_the_quick_checks_choose_what_checking_every_option_exactly_chooses(guarded):
+def test_the_quick_checks_choose_what_checking_every_option_exactly_chooses(guarded, monkeypatch):
     """Random commands from the same starts, through the shield as it runs (the quick test, the
-    exact checks only where it fails) and through exact checks of every option at every step:
-    the same commands at every step. Where the quick test passes, the exact envelope of the
-    commands keeps every rule with at least the test's bound as its margin."""
+    exact checks only where it fails, gathered in chunks) and through exact checks of every
+    option at every step: the same commands at every step. Where the quick test passes, the
+    exact envelope of the commands keeps every rule with at least the test's bound as its
+    margin."""
+    import liftpath.shield
+
+    monkeypatch.setattr(liftpath.shield, "CHUNK", 16)  # 64 environments: gathered in chunks
     _, senv, params = guarded
     exact = dataclasses.replace(senv, guard=dataclasses.replace(senv.guard, quick=False))
     first = jax.vmap(lambda i: initial_state(params, i % 32))(jnp.arange(64))

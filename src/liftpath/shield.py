@@ -277,8 +277,9 @@ def _upper_checked(env: ShieldedEnv, params: EnvParams) -> bool:
     return params.sweep.upper.shape[-1] > 0 or env.plan.upper_meets_modules
 
 
-CHUNK = 16
-"""the exact checks of a batch run in chunks of 1/CHUNK of it (at least 16 environments)"""
+CHUNK = 256
+"""environments an exact check gathers at a time: smaller chunks pay more in per-kernel
+overhead than they save"""
 
 
 @functools.cache
@@ -287,9 +288,11 @@ def _checked_envelopes(env: ShieldedEnv) -> jax.custom_batching.custom_vmap:
     test passes, every option is safe with the test's bound as the margin; else where every
     crane's command is safe (``envelope``), the others are not needed; else all of them.
 
-    Over a batch each check runs only for the environments that need it, gathered in chunks,
-    so its cost follows how many come near something (about half of them with random commands
-    in stage C3, and one in fifty of those is refused its command).
+    Over a batch each check runs only for the environments that need it, gathered in chunks
+    (the whole batch at once where over half of it needs the check), so its cost follows how
+    many come near something: about 42 % of the steps of random commands in stage C3, and one
+    in fifty of those is refused its command. A policy that slews at full speed is always within
+    reach of something by the bound, so for it the second check does nearly all the work.
     """
     first = functools.partial(envelope, env)
     every = functools.partial(_envelopes, env)
@@ -323,8 +326,8 @@ def _checked_envelopes(env: ShieldedEnv) -> jax.custom_batching.custom_vmap:
         if not in_batched[0] or any(jax.tree_util.tree_leaves(in_batched[2])):
             out = jax.vmap(every, in_axes=axes)(*args)  # batched parameters: nothing to gather
             return _where(clear, _all_safe(bound, shape), out), (True, True)
-        ok, margin = _on_rows(first, ~clear, args, axes, size // CHUNK)
-        rest = _on_rows(every, ~clear & ~ok, args, axes, size // (4 * CHUNK))
+        ok, margin = _on_rows(first, ~clear, args, axes, CHUNK)
+        rest = _on_rows(every, ~clear & ~ok, args, axes, CHUNK // 4)
         out = _where(clear | ok, _all_safe(jnp.where(clear[:, None], bound, margin), shape), rest)
         return out, (True, True)
 
@@ -333,9 +336,12 @@ def _checked_envelopes(env: ShieldedEnv) -> jax.custom_batching.custom_vmap:
 
 def _on_rows(fn: Callable, rows: chex.Array, args: tuple, axes: tuple, chunk: int) -> tuple:
     """``jax.vmap(fn)`` over the batch ``args`` (batched along ``axes``), run only where ``rows``
-    (in chunks of ``chunk``, at least 16); zeros elsewhere."""
-    size, chunk = rows.shape[0], max(16, chunk)
+    (gathered in chunks of ``chunk``; the whole batch at once where over half of it is to run);
+    zeros elsewhere."""
+    size = rows.shape[0]
     everyone = jax.vmap(fn, in_axes=axes)
+    if chunk >= size // 2:
+        return everyone(*args)
     waiting = jnp.nonzero(rows, size=size + chunk, fill_value=0)[0]
 
     def run(i: chex.Array, out: tuple) -> tuple:
@@ -344,8 +350,11 @@ def _on_rows(fn: Callable, rows: chex.Array, args: tuple, axes: tuple, chunk: in
         got = everyone(args[0], *part)
         return tuple(o.at[idx].set(x) for o, x in zip(out, got, strict=True))
 
-    empty = tuple(jnp.zeros(s.shape, s.dtype) for s in jax.eval_shape(everyone, *args))
-    return jax.lax.fori_loop(0, (jnp.sum(rows) + chunk - 1) // chunk, run, empty)
+    def gathered() -> tuple:
+        empty = tuple(jnp.zeros(s.shape, s.dtype) for s in jax.eval_shape(everyone, *args))
+        return jax.lax.fori_loop(0, (jnp.sum(rows) + chunk - 1) // chunk, run, empty)
+
+    return jax.lax.cond(jnp.sum(rows) > size // 2, lambda: everyone(*args), gathered)
 
 
 def _all_safe(margin: chex.Array, shape: tuple) -> tuple[chex.Array, chex.Array]:
