@@ -322,9 +322,10 @@ def _checked_envelopes(env: ShieldedEnv) -> jax.custom_batching.custom_vmap:
     ) -> tuple:
         axes = tuple(jax.tree_util.tree_map(lambda b: 0 if b else None, in_batched)[2:])
         args = (params, state, wanted)
-        shape = jax.eval_shape(jax.vmap(every, in_axes=axes), *args)
+        every_row = jax.vmap(every, in_axes=axes)
+        shape = jax.eval_shape(every_row, *args)
         if not in_batched[0] or any(jax.tree_util.tree_leaves(in_batched[2])):
-            out = jax.vmap(every, in_axes=axes)(*args)  # batched parameters: nothing to gather
+            out = every_row(*args)  # batched parameters: nothing to gather
             return _where(clear, _all_safe(bound, shape), out), (True, True)
         ok, margin = _on_rows(first, ~clear, args, axes, CHUNK)
         rest = _on_rows(every, ~clear & ~ok, args, axes, CHUNK // 4)
