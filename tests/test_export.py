@@ -33,11 +33,11 @@ CRANES = ("TowerCrane1", "TowerCrane2")
 def rollout_obs():
     """Every observation (steps, 2, OBS_SIZE) of the scripted operator lifting both modules."""
     env, params = lenv.make(stage="c3", tasks="casestudy")
-    step = jax.jit(env.step_no_reset)
+    step, act = jax.jit(env.step_no_reset), jax.jit(scripted_action)
     obs, state = env.reset(jax.random.PRNGKey(0), params)
     seen = [np.asarray(obs)]
     for _ in range(params.max_steps):
-        obs, state, _, term, trunc, _ = step(state, scripted_action(params, state), params)
+        obs, state, _, term, trunc, _ = step(state, act(params, state), params)
         seen.append(np.asarray(obs))
         if bool(term | trunc):
             break
@@ -201,10 +201,9 @@ def test_the_sidecar_describes_layout_scaling_site_stage_and_source(shared):
     assert sidecar["check"]["max_abs_diff"] <= 1e-5
 
 
-def test_export_onnx_writes_the_three_files_from_the_cli(monkeypatch, capsys, tmp_path, shared):
-    folder = shared[0]
+def test_export_onnx_writes_the_three_files_from_the_cli(monkeypatch, capsys, tmp_path):
     code, out, err = run_cli(
-        monkeypatch, capsys, "export-onnx", "--policy", str(folder), "-o", str(tmp_path)
+        monkeypatch, capsys, "export-onnx", "--policy", "bundled", "-o", str(tmp_path)
     )
     assert code == 0, err
     assert sorted(p.name for p in tmp_path.iterdir()) == [

@@ -499,7 +499,7 @@ def test_evaluation_of_the_scripted_operator_matches_a_hand_computation(site):
     env, params = lenv.make(stage="c1", tasks="casestudy")
     episodes = run_episodes(env, params, scripted_policy, params, 2)
     result = summarise(params, episodes)
-    step = jax.jit(env.step_no_reset)
+    step, act = jax.jit(env.step_no_reset), jax.jit(scripted_action)
     times, ratios, corridor_ratios, lifting, slewed, legs = [], [], [], [], [], []
     least, outside = np.inf, np.inf
     for task in range(2):
@@ -509,7 +509,7 @@ def test_evaluation_of_the_scripted_operator_matches_a_hand_computation(site):
         lifting.append(k)
         for _ in range(params.max_steps):
             before = state
-            _, state, _, term, trunc, info = step(state, scripted_action(params, state), params)
+            _, state, _, term, trunc, info = step(state, act(params, state), params)
             if bool(before.loaded[k]):
                 slewed[-1] += abs(np.angle(np.exp(1j * float(state.q[k, 0] - before.q[k, 0]))))
             elif bool(state.loaded[k]):

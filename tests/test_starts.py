@@ -12,22 +12,32 @@ from liftpath.operator.scripted import scripted_action
 
 
 def _starts(env, params):
-    states = jax.vmap(lambda i: initial_state(params, i))(jnp.arange(params.task_table.shape[0]))
-    return states, np.asarray(jax.vmap(lambda s: task_fields(s).active)(states))
+    """Every task's first state, which cranes lift in it, its clearance and first observation
+    (one jitted program: run op by op, the clearance engine costs tens of seconds)."""
+
+    @jax.jit
+    def looks(params):
+        def one(i):
+            s = initial_state(params, i)
+            clr = env.clearance(params, s)
+            return s, task_fields(s).active, clr, env.observe(params, s, clr)[0]
+
+        return jax.vmap(one)(jnp.arange(params.task_table.shape[0]))
+
+    states, active, clr, first = looks(params)
+    return states, np.asarray(active), clr, first
 
 
 def test_moved_starts_keep_the_rules_and_carry_the_module_after_the_pick_up():
     env, params = make(stage="c1", n_tasks=48, seed=5)
     moved = along_the_way(env, params, 1.0, jax.random.PRNGKey(0))
-    states, active = _starts(env, moved)
+    states, active, clr, first = _starts(env, moved)
     loaded = np.asarray(states.loaded)
     assert loaded[active].mean() > 0.3  # three legs of five carry the module
     assert not loaded[~active].any()
-    clr = jax.vmap(lambda s: env.clearance(moved, s))(states)
-    present = np.asarray(jax.vmap(lambda s: task_fields(s).present)(states))
+    present = np.asarray(moved.tasks.present)
     assert np.all(np.asarray(clr.external_ok) | ~present)
     # the stored first observations are the moved states' own
-    first = jax.vmap(lambda s: env.observe(moved, s, env.clearance(moved, s))[0])(states)
     np.testing.assert_allclose(moved.tasks.start_obs, first, atol=1e-4)  # 1 cm differences
     assert np.asarray(moved.tasks.start_obs[..., 10])[active].mean() > 0.3  # "carries" entry
 
@@ -59,8 +69,7 @@ def test_no_moved_starts_leaves_the_pool_as_it_was():
 def test_close_starts_keep_the_rules_with_little_to_spare():
     env, params = make(stage="c2", n_tasks=48, seed=5)
     close = along_the_way(env, params, 0.0, jax.random.PRNGKey(0), close=1.0)
-    states, active = _starts(env, close)
-    clr = jax.vmap(lambda s: env.clearance(close, s))(states)
+    states, active, clr, first = _starts(env, close)
     moved = np.any(np.asarray(close.tasks.start_q) != np.asarray(params.tasks.start_q), (1, 2))
     assert moved.mean() > 0.5  # most tasks find a close start in CLOSE_TRIES
     rules = np.asarray(close.rules)
@@ -74,19 +83,18 @@ def test_close_starts_keep_the_rules_with_little_to_spare():
     np.testing.assert_array_equal(  # only the lifting crane moves
         np.asarray(close.tasks.start_q)[parked], np.asarray(params.tasks.start_q)[parked]
     )
-    first = jax.vmap(lambda s: env.observe(close, s, env.clearance(close, s))[0])(states)
     np.testing.assert_allclose(close.tasks.start_obs, first, atol=1e-4)
 
 
 def test_the_scripted_operator_finishes_lifts_from_moved_starts():
     env, params = make(stage="c1", n_tasks=16, seed=9)
     moved = along_the_way(env, params, 1.0, jax.random.PRNGKey(1))
-    states, _ = _starts(env, moved)
+    states = _starts(env, moved)[0]
     step = jax.jit(jax.vmap(env.step_no_reset, in_axes=(0, 0, None)))
+    act = jax.jit(jax.vmap(scripted_action, in_axes=(None, 0)))
     over = success = np.zeros(16, bool)
     for _ in range(moved.max_steps):
-        action = jax.vmap(lambda s: scripted_action(moved, s))(states)
-        _, states, _, term, trunc, info = step(states, action, moved)
+        _, states, _, term, trunc, info = step(states, act(moved, states), moved)
         success = success | (~over & np.asarray(info["success"]))
         over = over | np.asarray(term | trunc)
         if over.all():
