@@ -1,7 +1,17 @@
+import atexit
 import os
+import shutil
+import tempfile
 
 # two CPU devices, as `liftpath train` makes of a 2-core machine: PPO's data-parallel path runs
 os.environ.setdefault("JAX_NUM_CPU_DEVICES", "2")
+
+# One compilation cache for the whole run, its workers included (they inherit the variable),
+# and not the user's: many tests compile the same programs (the same shapes, the site as an
+# argument), and each after the first loads it instead of compiling it again.
+if "LIFTPATH_COMPILATION_CACHE" not in os.environ:
+    os.environ["LIFTPATH_COMPILATION_CACHE"] = tempfile.mkdtemp(prefix="liftpath-tests-jax-")
+    atexit.register(shutil.rmtree, os.environ["LIFTPATH_COMPILATION_CACHE"], True)
 
 import contextlib
 import dataclasses
@@ -12,7 +22,10 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, settings
 
+from liftpath.cli import use_compilation_cache
 from liftpath.site.casestudy import case_study
+
+use_compilation_cache()
 
 settings.register_profile(
     "liftpath", deadline=None, max_examples=200, suppress_health_check=[HealthCheck.too_slow]

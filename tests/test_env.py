@@ -306,8 +306,12 @@ def test_the_internal_clearance_is_observed_up_to_its_own_cap(c3):
     key = jax.random.PRNGKey(3)
     lo, hi = params.cranes.q_min.at[:, 0].set(-np.pi), params.cranes.q_max.at[:, 0].set(np.pi)
     states = states.replace(q=jax.random.uniform(key, states.q.shape, minval=lo, maxval=hi))
-    clr = jax.vmap(lambda s: env.clearance(params, s))(states)
-    obs = jax.vmap(lambda s, c: env.observe(params, s, c)[0])(states, clr)
+
+    def looks(s):
+        c = env.clearance(params, s)
+        return c, env.observe(params, s, c)[0]
+
+    clr, obs = jax.jit(jax.vmap(looks))(states)
     seen = np.asarray(obs)[..., OBS_ENTRIES.index("internal_clearance")] * INTERNAL_CAP
     internal = np.minimum(np.asarray(clr.internal), INTERNAL_CAP)  # (32, 1): one pair
     np.testing.assert_allclose(seen, np.repeat(internal, 2, -1), atol=1e-4)

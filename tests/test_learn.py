@@ -254,13 +254,12 @@ def test_the_residual_prior_acts_as_the_scripted_operator(c1):
 
     _, (obs, states) = jax.lax.scan(walk, (obs, state), jax.random.split(keys[0], 20))
     flat = jax.tree_util.tree_map(lambda x: x.reshape(-1, *x.shape[2:]), states)
-    expected = jax.vmap(lambda s: scripted_action(params, s))(flat)
+    expected = jax.jit(jax.vmap(scripted_action, in_axes=(None, 0)))(params, flat)
     active = np.asarray(
         jax.vmap(lambda r: lenv.types.unpack_task(r, 2).active)(flat.task_row)
     ) & ~np.asarray(flat.done)
-    got = jax.vmap(jax.vmap(operator.scripted_prior, in_axes=(0, 0)), in_axes=(None, 0))(
-        prior, obs.reshape(-1, 2, obs.shape[-1])
-    )
+    each_crane = jax.vmap(operator.scripted_prior, in_axes=(0, 0))
+    got = jax.jit(jax.vmap(each_crane, in_axes=(None, 0)))(prior, obs.reshape(-1, 2, obs.shape[-1]))
     # in the final approach the prior's speed is proportional to the error (FINAL_GAIN), the
     # scripted operator's the square root of it: they agree wherever an axis is not on its last
     # few centimetres (actions of at least 0.4)
