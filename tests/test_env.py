@@ -281,12 +281,13 @@ def test_modules_set_beside_a_place_are_obstacles_at_its_set_down(site):
     _, alone = lenv.make_env(site, pool.replace(neighbours=nowhere), first_observations=False)
     toward = np.sign(boxes[i, k, j, 0] - place[i, k, 0]) * np.array([0.3, 0.0, 0.0])
     hook = np.asarray(pool.place_hook)[i, k]
+    clearance = jax.jit(env.clearance)  # one compilation, not the engine op by op
     for offset, within in ((np.zeros(3), True), (toward, False)):
         q = jnp.asarray(inverse_kinematics(crane, hook + offset), jnp.float32)
         for p, with_it in ((params, within), (alone, True)):
             state = initial_state(p, jnp.int32(i))
             state = state.replace(q=state.q.at[k].set(q), loaded=state.loaded.at[k].set(True))
-            clr = env.clearance(p, state)
+            clr = clearance(p, state)
             assert bool(clr.exempt[k])  # inside the set-down corridor: touching is allowed
             assert bool(clr.external_ok[k]) == with_it
 
@@ -461,8 +462,9 @@ def test_the_shaped_reward_pays_a_loaded_slew_round_the_parked_crane_not_into_it
     state = state.replace(q=t.pick_q[i], loaded=state.loaded.at[k[i]].set(True))
     short = np.sign(np.angle(np.exp(1j * (place[i] - pick[i]))))
     progress = []
+    step = jax.jit(env.step)
     for turn in (short, -short):
         action = jnp.zeros((2, 3)).at[k[i], 0].set(turn)
-        info = env.step(jax.random.PRNGKey(0), state, action, params)[-1]
+        info = step(jax.random.PRNGKey(0), state, action, params)[-1]
         progress.append(float(info["reward_terms"][k[i], TERMS.index("cr_p")]))
     assert progress[0] < 0 < progress[1]  # into the parked crane costs, round it pays
