@@ -21,9 +21,10 @@ def test_the_gymnasium_env_steps_as_the_core_from_the_same_state():
     start, _ = env.env.reset(jax.random.PRNGKey(0), env.params)  # any start: shapes only
     assert obs.shape == start[crane].shape and obs.dtype == np.float32
     np.testing.assert_array_equal(obs, np.asarray(env.params.tasks.start_obs[state.task])[crane])
+    core_step = jax.jit(env.env.step_no_reset)  # op by op, the core would take a minute here
     for action in ACTIONS[:, 0]:
         full = jnp.zeros((2, 3)).at[crane].set(action)
-        want = env.env.step_no_reset(state, full, env.params)
+        want = core_step(state, full, env.params)
         obs, reward, terminated, truncated, info = env.step(action)
         state = want[1]
         np.testing.assert_allclose(obs, np.asarray(want[0][crane]), atol=1e-4)
@@ -66,8 +67,9 @@ def test_the_parallel_env_steps_as_the_core_with_every_agent():
     obs, _ = env.reset(seed=2)
     state = env.state
     ids = env.possible_agents
+    core_step = jax.jit(env.env.step_no_reset)
     for actions in ACTIONS[:, :2]:
-        want = env.env.step_no_reset(state, jnp.asarray(actions), env.params)
+        want = core_step(state, jnp.asarray(actions), env.params)
         state = want[1]
         obs, reward, term, trunc, _ = env.step(dict(zip(env.agents, actions, strict=False)))
         for a in obs:
