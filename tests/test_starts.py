@@ -12,30 +12,30 @@ from liftpath.operator.scripted import scripted_action
 
 
 def _starts(env, params):
-    """Every task's first state, which cranes lift in it, its clearance and first observation
-    (one jitted program: run op by op, the clearance engine costs tens of seconds)."""
+    """Every task's first state, its task's fields, its clearance and first observation (one
+    jitted program: run op by op, the clearance engine costs tens of seconds)."""
 
     @jax.jit
     def looks(params):
         def one(i):
             s = initial_state(params, i)
             clr = env.clearance(params, s)
-            return s, task_fields(s).active, clr, env.observe(params, s, clr)[0]
+            return s, task_fields(s), clr, env.observe(params, s, clr)[0]
 
         return jax.vmap(one)(jnp.arange(params.task_table.shape[0]))
 
-    states, active, clr, first = looks(params)
-    return states, np.asarray(active), clr, first
+    return looks(params)
 
 
 def test_moved_starts_keep_the_rules_and_carry_the_module_after_the_pick_up():
     env, params = make(stage="c1", n_tasks=48, seed=5)
     moved = along_the_way(env, params, 1.0, jax.random.PRNGKey(0))
-    states, active, clr, first = _starts(env, moved)
+    states, fields, clr, first = _starts(env, moved)
+    active = np.asarray(fields.active)
     loaded = np.asarray(states.loaded)
     assert loaded[active].mean() > 0.3  # three legs of five carry the module
     assert not loaded[~active].any()
-    present = np.asarray(moved.tasks.present)
+    present = np.asarray(fields.present)
     assert np.all(np.asarray(clr.external_ok) | ~present)
     # the stored first observations are the moved states' own
     np.testing.assert_allclose(moved.tasks.start_obs, first, atol=1e-4)  # 1 cm differences
@@ -69,7 +69,8 @@ def test_no_moved_starts_leaves_the_pool_as_it_was():
 def test_close_starts_keep_the_rules_with_little_to_spare():
     env, params = make(stage="c2", n_tasks=48, seed=5)
     close = along_the_way(env, params, 0.0, jax.random.PRNGKey(0), close=1.0)
-    states, active, clr, first = _starts(env, close)
+    states, fields, clr, first = _starts(env, close)
+    active = np.asarray(fields.active)
     moved = np.any(np.asarray(close.tasks.start_q) != np.asarray(params.tasks.start_q), (1, 2))
     assert moved.mean() > 0.5  # most tasks find a close start in CLOSE_TRIES
     rules = np.asarray(close.rules)
