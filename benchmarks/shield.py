@@ -25,7 +25,7 @@ from env_throughput import steps_per_second
 from liftpath.env.factory import resolve_site
 from liftpath.learn.evaluate import network_policy, random_policy, run_episodes, summarise
 from liftpath.policy.io import load_policy
-from liftpath.shield import shielded
+from liftpath.shield import QUERIED_STEPS, shielded
 from record import record
 
 
@@ -84,7 +84,10 @@ def main() -> None:
         f"same commands): the quick checks pay {guarded_rate / exact_rate:.1f}x. An exact "
         f"check predicts {guarded.guard.horizon} control steps of two simulations (every "
         "crane as commanded, then braking; every crane braking), with one clearance query of "
-        "the first and two of the cranes alone, each crane's envelope beside the other braking.",
+        "the first and two of the cranes alone, each crane's envelope beside the other braking; "
+        "the quick checks bound the envelope from the clearances last measured, then query its "
+        f"first {' and '.join(map(str, QUERIED_STEPS))} steps and bound the rest, before they "
+        "check it whole.",
     ]
     print("\n".join(lines[-2:]))
     if not quick:

@@ -19,7 +19,9 @@ from liftpath.shield import (
     _choose,
     _envelopes,
     _options,
+    _queried_test,
     _quick_test,
+    _slow_down,
     envelope,
     shield_command,
     shielded,
@@ -146,7 +148,7 @@ def test_two_simulations_judge_every_option_as_its_own_whole_envelope_does(guard
 
     def verdicts(s, wanted):
         whole = jax.vmap(lambda c: envelope(senv, params, s, c)[0])(_options(wanted)[:-1])
-        return whole, _envelopes(senv, params, s, wanted)[0]
+        return whole, _envelopes(senv, params, s, wanted)
 
     @jax.jit
     def compare(key):
@@ -169,10 +171,10 @@ def test_two_simulations_judge_every_option_as_its_own_whole_envelope_does(guard
 
 def test_the_quick_checks_choose_what_checking_every_option_exactly_chooses(guarded, monkeypatch):
     """Random commands from the same starts, through the shield as it runs (the quick test, the
-    exact checks only where it fails, gathered in chunks) and through exact checks of every
-    option at every step: the same commands at every step. Where the quick test passes, the
-    exact envelope of the commands keeps every rule with at least the test's bound as its
-    margin."""
+    queries only where it fails, gathered in chunks) and through exact checks of every option
+    at every step: the same commands at every step. Where the quick test passes, the exact
+    envelope of the commands keeps every rule with at least the test's bound as its margin;
+    where the first steps' queries pass, it keeps every rule."""
     import liftpath.shield
 
     monkeypatch.setattr(liftpath.shield, "CHUNK", 16)  # 64 environments: gathered in chunks
@@ -194,16 +196,20 @@ def test_the_quick_checks_choose_what_checking_every_option_exactly_chooses(guar
         wanted = commanded(s, action)
         clear, bound = _quick_test(senv, params, s, wanted)
         ok, margin = envelope(senv, params, s, wanted)
-        return clear, bound, ok, margin, _envelopes(senv, params, s, wanted)[0]
+        queried = [_queried_test(senv, k, params, s, wanted) for k in (1, 3)]
+        return clear, bound, ok, margin, _envelopes(senv, params, s, wanted), jnp.stack(queried)
 
     states, actions, quick = jax.jit(rollout, static_argnums=0)(senv)
     _, _, checked = jax.jit(rollout, static_argnums=0)(exact)
     np.testing.assert_array_equal(np.asarray(quick), np.asarray(checked))
     flat = jax.tree_util.tree_map(lambda x: x.reshape(-1, *x.shape[2:]), (states, actions))
-    clear, bound, ok, margin, safe = (np.asarray(x) for x in jax.jit(jax.vmap(bounds))(*flat))
-    assert 0.2 < clear.mean() < 0.9  # each way taken often
+    out = (np.asarray(x) for x in jax.jit(jax.vmap(bounds))(*flat))
+    clear, bound, ok, margin, safe, queried = out
+    assert 0.2 < clear.mean() < 0.95  # each way taken often
     assert ok[clear].all() and (margin[clear] >= bound[clear] - 1e-4).all()
-    assert (bound[clear] > senv.guard.rules.slow_down_m).all()
+    assert (bound[clear] > 0).all()
+    for passes in queried.T:  # each decides some of what the quick test leaves, never wrongly
+        assert ok[passes].all() and (passes & ~clear).sum() > 0 and (~passes & ok).sum() > 0
     assert (~safe[:, 0] & ~clear).sum() > 0  # and the commands together sometimes refused
 
 
@@ -258,6 +264,23 @@ def test_when_both_cranes_stand_held_the_one_without_right_of_way_backs_off(guar
     moving = s.replace(v=s.v.at[0, 0].set(0.01))
     still_moving = _back_off(senv.guard, params, moving, mem, asked, jnp.array([True, True]))
     assert still_moving.backing.tolist() == [0, 0]
+
+
+def test_the_slow_down_zone_scales_commands_by_the_clearances_last_measured(guarded):
+    _, senv, params = guarded
+    zone = senv.guard.rules
+    s = initial_state(params, jnp.int32(0))
+    assert np.allclose(_slow_down(senv, params, s), zone.slow_down_speed)  # before a first step
+    mem = s.shield.seeing(s.t, s.q, jnp.array([0.6 + 1.0, 9.0]), jnp.array([False, False]), 15.0)
+    half = zone.slow_down_speed + (1 - zone.slow_down_speed) / 2  # 1 m into the 2 m zone
+    np.testing.assert_allclose(_slow_down(senv, params, s.replace(shield=mem))[:, 0], [half, 1])
+    near = mem.replace(seen_apart=jnp.float32(2.0 + 0.5))  # the cranes 0.5 m beyond the 2 m rule
+    expected = zone.slow_down_speed + (1 - zone.slow_down_speed) * 0.25
+    np.testing.assert_allclose(_slow_down(senv, params, s.replace(shield=near))[:, 0], expected)
+    corridor = mem.seeing(s.t, s.q, jnp.array([0.1, 9.0]), jnp.array([True, False]), 15.0)
+    np.testing.assert_allclose(_slow_down(senv, params, s.replace(shield=corridor)), 1.0)
+    moved = s.replace(shield=mem, t=s.t + 1)  # measured at another step: not this state's
+    assert np.allclose(_slow_down(senv, params, moved), zone.slow_down_speed)
 
 
 def test_evaluate_random_with_the_shield_reports_its_interventions(monkeypatch, capsys):

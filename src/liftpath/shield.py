@@ -35,6 +35,7 @@ import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import chex
 import jax
@@ -138,18 +139,18 @@ def shield_command(
     cranes' commands the shield changed (n,)) for one environment's ``action``."""
     cfg, mem = env.guard, state.shield
     asked = commanded(state, action)
-    wanted = jnp.where((mem.backing > 0)[:, None], mem.retreat, asked * _slow_down(cfg, mem))
+    wanted = jnp.where(
+        (mem.backing > 0)[:, None], mem.retreat, asked * _slow_down(env, params, state)
+    )
     options = _options(wanted)  # (C, n, 3), every crane braking last
     if cfg.quick:
-        clear, bound = _quick_test(env, params, state, wanted)
-        safe, margin = _checked_envelopes(env)(clear, bound, params, state, wanted)
+        clear = _quick_test(env, params, state, wanted)[0]
+        safe = _checked_envelopes(env)(clear, params, state, wanted)
     else:
-        safe, margin = _envelopes(env, params, state, wanted)
-    choice = _choose(cfg, params, state, safe)
-    command = options[choice]
+        safe = _envelopes(env, params, state, wanted)
+    command = options[_choose(cfg, params, state, safe)]
     held = jnp.any(jnp.abs(wanted - command) > 0, -1)
-    margin = jnp.where(choice < safe.shape[0], margin[jnp.minimum(choice, safe.shape[0] - 1)], 0.0)
-    mem = _back_off(cfg, params, state, mem, asked, held).replace(margin=margin, held=held)
+    mem = _back_off(cfg, params, state, mem, asked, held).replace(held=held)
     intervened = jnp.any(jnp.abs(command - asked) > 1e-6, -1)
     return command, state.replace(shield=mem), intervened
 
@@ -178,21 +179,20 @@ def envelope(
 
 def _envelopes(
     env: DualCraneEnv, params: EnvParams, state: EnvState, wanted: chex.Array
-) -> tuple[chex.Array, chex.Array]:
-    """``envelope`` of every option of ``_options`` but the last, (C - 1,) flags and (C - 1, n)
-    margins, from two simulations instead of one an option.
+) -> chex.Array:
+    """``envelope``'s verdict on every option of ``_options`` but the last, (C - 1,) flags,
+    from two simulations instead of one an option.
 
     Every crane braking from here keeps every rule: it is the tail of the envelope accepted at
     the last step. So of the options' envelopes only what the commands change is checked: each
     crane's own envelope (its command, then braking) against the site, with both cranes'
     envelopes against each other; and with two cranes, each crane's envelope against the other
     braking, a query of the cranes alone, with the other's module where it rests while the other
-    brakes. A braking crane's margin is its margin to the other.
+    brakes.
     """
     cfg = env.guard
-    rules, checked = _stop_zone(env, params)
+    checked = _stop_zone(env, params)[1]
     present = task_fields(state).present
-    cap = env.plan.cap
     n = state.q.shape[0]
 
     def mixed(a: EnvState, b: EnvState, k: int) -> EnvState:
@@ -208,33 +208,26 @@ def _envelopes(
         braking, _, _ = transition(params, braking, jnp.zeros_like(wanted))
         clr = env.clearance(checked, moving)
         site_ok = clr.external_ok | ~present  # (n,)
-        site_margin = jnp.where(clr.exempt | ~present, cap, clr.external - rules[0])
-        both = jnp.min(clr.internal - rules[1], initial=cap)
         ok = [jnp.all(site_ok) & jnp.all(clr.internal_ok)]
-        margin = [jnp.minimum(site_margin, both)]
         if n == 2:
             for k_alone in range(2):
                 # the other braking: its module may rest where it hangs in ``moving``
-                internal, internal_ok, modules_ok = env.internal_clearance(
+                _, internal_ok, modules_ok = env.internal_clearance(
                     checked, mixed(moving, braking, k_alone)
                 )
-                apart = jnp.min(internal - rules[1], initial=cap)
-                alone = jnp.arange(2) == k_alone
                 ok.append(site_ok[k_alone] & jnp.all(internal_ok) & modules_ok[k_alone])
-                margin.append(jnp.where(alone, jnp.minimum(site_margin, apart), apart))
-        return (moving, braking), (jnp.stack(ok), jnp.stack(margin))
+        return (moving, braking), jnp.stack(ok)
 
-    steps = jnp.arange(cfg.horizon)
-    _, (ok, margin) = jax.lax.scan(step, (state, state), steps)
-    return jnp.all(ok, 0), jnp.min(margin, 0)
+    _, ok = jax.lax.scan(step, (state, state), jnp.arange(cfg.horizon))
+    return jnp.all(ok, 0)
 
 
 def _quick_test(
     env: ShieldedEnv, params: EnvParams, state: EnvState, wanted: chex.Array
 ) -> tuple[chex.Array, chex.Array]:
-    """Whether every crane's envelope of ``wanted`` stays, by a bound alone, beyond the slow-down
-    zone (every option then passes, and the first is chosen at full speed: what the exact
-    check would choose), and the bound on each crane's least margin in it (n,).
+    """Whether every crane's envelope of ``wanted`` keeps every rule by a bound alone (every
+    option then passes, and the first is chosen: what the exact check would choose), and the
+    bound on each crane's least margin in it (n,).
 
     The bound needs no clearance query: from the clearances the environment found in this
     state (``ShieldMemory.seen_*``), each crane's parts move at most the distance its axes can
@@ -243,7 +236,7 @@ def _quick_test(
     holds only where no hook can attach or release and no load enter an approach corridor in
     the envelope: those change the parts themselves.
     """
-    cfg, cranes, dt = env.guard, params.cranes, params.dt
+    cranes, dt = params.cranes, params.dt
     rules, _ = _stop_zone(env, params)
     mem, t = state.shield, task_fields(state)
     q1, v1 = step_motion(cranes, state.q, state.v, wanted, dt)
@@ -267,9 +260,39 @@ def _quick_test(
     events = jnp.maximum(rules[2], jnp.maximum(cranes.attach_distance, cranes.release_distance))
     changing = (t.active & ~state.done) | state.loaded
     steady = ~changing | (to_corridors > site_reach + events)
-    seen = (mem.seen_t == state.t) & jnp.all(mem.seen_q == state.q)
-    clear = seen & jnp.all(steady) & jnp.all(bound > cfg.rules.slow_down_m)
+    clear = _seen_now(state) & jnp.all(steady) & jnp.all(bound > 0)
     return clear, bound
+
+
+def _queried_test(
+    env: ShieldedEnv, steps: int, params: EnvParams, state: EnvState, wanted: chex.Array
+) -> chex.Array:
+    """Whether the envelope of ``wanted`` keeps every rule by ``steps`` clearance queries: its
+    first ``steps`` states queried exactly, and the braking from there by ``_quick_test``'s
+    bound from the last query's clearances."""
+    checked = _stop_zone(env, params)[1]
+    present = task_fields(state).present
+
+    def step(carry: tuple, k: chex.Array) -> tuple:
+        s, _ = carry
+        s, _, _ = transition(params, s, jnp.where(k == 0, wanted, 0.0))
+        clr = env.clearance(checked, s)
+        ok = jnp.all(clr.external_ok | ~present) & jnp.all(clr.internal_ok)
+        return (s, clr), ok
+
+    shapes = jax.eval_shape(env.clearance, checked, state)
+    unseen = jax.tree_util.tree_map(lambda x: jnp.zeros(x.shape, x.dtype), shapes)
+    (moved, clr), ok = jax.lax.scan(step, (state, unseen), jnp.arange(steps))
+    seen = moved.shield.seeing(moved.t, moved.q, clr.external, clr.exempt, clr.internal)
+    braking = _quick_test(env, params, moved.replace(shield=seen), jnp.zeros_like(wanted))[0]
+    return jnp.all(ok) & braking
+
+
+def _seen_now(state: EnvState) -> chex.Array:
+    """Whether the clearances in the shield's memory were measured in ``state`` (not before
+    an episode's first step)."""
+    mem = state.shield
+    return (mem.seen_t == state.t) & jnp.all(mem.seen_q == state.q)
 
 
 def _upper_checked(env: ShieldedEnv, params: EnvParams) -> bool:
@@ -277,65 +300,67 @@ def _upper_checked(env: ShieldedEnv, params: EnvParams) -> bool:
     return params.sweep.upper.shape[-1] > 0 or env.plan.upper_meets_modules
 
 
-CHUNK = 256
+CHUNK = 64
 """environments an exact check gathers at a time: smaller chunks pay more in per-kernel
-overhead than they save"""
+overhead than they save, larger ones in the rows they run for nothing"""
+
+QUERIED_STEPS = (1, 3)
+"""the envelope's first steps queried, the braking after them bounded, before it is checked
+whole: each decides about half of the steps the checks before it leave"""
 
 
 @functools.cache
 def _checked_envelopes(env: ShieldedEnv) -> jax.custom_batching.custom_vmap:
     """``_envelopes``, by the cheapest check that decides the shield's choice: where the quick
-    test passes, every option is safe with the test's bound as the margin; else where every
-    crane's command is safe (``envelope``), the others are not needed; else all of them.
+    test passes, every option is safe; else where the commands' envelope is safe by its first
+    steps' queries (``_queried_test``, ``QUERIED_STEPS``) or whole (``envelope``), the others
+    are not needed; else all of them are checked.
 
     Over a batch each check runs only for the environments that need it, gathered in chunks
     (the whole batch at once where over half of it needs the check), so its cost follows how
-    many come near something: about 42 % of the steps of random commands in stage C3, and one
-    in fifty of those is refused its command. A policy that slews at full speed is always within
-    reach of something by the bound, so for it the second check does nearly all the work.
+    many come near something: with random commands in stage C3 about 15 % of the steps need a
+    query, 2 % the whole envelope, and 1 % every option. A policy that slews at full speed is
+    always within reach of something by the bound, so for it the queries do nearly all the work.
     """
-    first = functools.partial(envelope, env)
+    tests = [functools.partial(_queried_test, env, k) for k in QUERIED_STEPS]
+    tests.append(lambda *args: envelope(env, *args)[0])
     every = functools.partial(_envelopes, env)
 
     @jax.custom_batching.custom_vmap
     def checked(
-        clear: chex.Array, bound: chex.Array, params: EnvParams, state: EnvState, wanted: chex.Array
-    ) -> tuple[chex.Array, chex.Array]:
-        def exact() -> tuple:
-            ok, margin = first(params, state, wanted)
-            return jax.lax.cond(
-                ok, lambda: _all_safe(margin, shape), lambda: every(params, state, wanted)
-            )
+        clear: chex.Array, params: EnvParams, state: EnvState, wanted: chex.Array
+    ) -> chex.Array:
+        def decide(i: int) -> chex.Array:
+            if i == len(tests):
+                return every(params, state, wanted)
+            passes = tests[i](params, state, wanted)
+            return jax.lax.cond(passes, lambda: _all_safe(env), lambda: decide(i + 1))
 
-        shape = jax.eval_shape(every, params, state, wanted)
-        return jax.lax.cond(clear, lambda: _all_safe(bound, shape), exact)
+        return jax.lax.cond(clear, lambda: _all_safe(env), lambda: decide(0))
 
     @checked.def_vmap
     def batched(
         size: int,
         in_batched: tuple,
         clear: chex.Array,
-        bound: chex.Array,
         params: EnvParams,
         state: EnvState,
         wanted: chex.Array,
     ) -> tuple:
-        axes = tuple(jax.tree_util.tree_map(lambda b: 0 if b else None, in_batched)[2:])
+        axes = tuple(jax.tree_util.tree_map(lambda b: 0 if b else None, in_batched)[1:])
         args = (params, state, wanted)
-        every_row = jax.vmap(every, in_axes=axes)
-        shape = jax.eval_shape(every_row, *args)
-        if not in_batched[0] or any(jax.tree_util.tree_leaves(in_batched[2])):
-            out = every_row(*args)  # batched parameters: nothing to gather
-            return _where(clear, _all_safe(bound, shape), out), (True, True)
-        ok, margin = _on_rows(first, ~clear, args, axes, CHUNK)
-        rest = _on_rows(every, ~clear & ~ok, args, axes, CHUNK // 4)
-        out = _where(clear | ok, _all_safe(jnp.where(clear[:, None], bound, margin), shape), rest)
-        return out, (True, True)
+        if not in_batched[0] or any(jax.tree_util.tree_leaves(in_batched[1])):
+            # batched parameters: nothing to gather
+            return jax.vmap(every, in_axes=axes)(*args) | clear[:, None], True
+        safe = clear
+        for test in tests:
+            safe = _on_rows(test, ~safe, args, axes, CHUNK) | safe
+        return _on_rows(every, ~safe, args, axes, CHUNK // 4) | safe[:, None], True
 
     return checked
 
 
-def _on_rows(fn: Callable, rows: chex.Array, args: tuple, axes: tuple, chunk: int) -> tuple:
+def _on_rows(fn: Callable, rows: chex.Array, args: tuple, axes: tuple, chunk: int) -> Any:
     """``jax.vmap(fn)`` over the batch ``args`` (batched along ``axes``), run only where ``rows``
     (gathered in chunks of ``chunk``; the whole batch at once where over half of it is to run);
     zeros elsewhere."""
@@ -345,30 +370,24 @@ def _on_rows(fn: Callable, rows: chex.Array, args: tuple, axes: tuple, chunk: in
         return everyone(*args)
     waiting = jnp.nonzero(rows, size=size + chunk, fill_value=0)[0]
 
-    def run(i: chex.Array, out: tuple) -> tuple:
+    def run(i: chex.Array, out: Any) -> Any:
         idx = jax.lax.dynamic_slice(waiting, (i * chunk,), (chunk,))
         part = jax.tree_util.tree_map(lambda x, ax: x if ax is None else x[idx], args[1:], axes[1:])
         got = everyone(args[0], *part)
-        return tuple(o.at[idx].set(x) for o, x in zip(out, got, strict=True))
+        return jax.tree_util.tree_map(lambda o, x: o.at[idx].set(x), out, got)
 
-    def gathered() -> tuple:
-        empty = tuple(jnp.zeros(s.shape, s.dtype) for s in jax.eval_shape(everyone, *args))
+    def gathered() -> Any:
+        empty = jax.tree_util.tree_map(
+            lambda s: jnp.zeros(s.shape, s.dtype), jax.eval_shape(everyone, *args)
+        )
         return jax.lax.fori_loop(0, (jnp.sum(rows) + chunk - 1) // chunk, run, empty)
 
     return jax.lax.cond(jnp.sum(rows) > size // 2, lambda: everyone(*args), gathered)
 
 
-def _all_safe(margin: chex.Array, shape: tuple) -> tuple[chex.Array, chex.Array]:
-    """``_envelopes``' output (of ``shape``) with every option safe and ``margin`` (n,) for each."""
-    safe, margins = shape
-    return jnp.ones(safe.shape, bool), jnp.broadcast_to(margin[..., None, :], margins.shape)
-
-
-def _where(pick: chex.Array, a: tuple, b: tuple) -> tuple:
-    """Per environment (``pick`` (batch,)), ``a`` where true, else ``b``."""
-    return jax.tree_util.tree_map(
-        lambda x, y: jnp.where(pick.reshape(pick.shape + (1,) * (x.ndim - 1)), x, y), a, b
-    )
+def _all_safe(env: ShieldedEnv) -> chex.Array:
+    """``_envelopes``' verdicts with every option safe."""
+    return jnp.ones(len(_options(jnp.zeros((env.n_cranes, 3)))) - 1, bool)
 
 
 def _stop_zone(env: ShieldedEnv, params: EnvParams) -> tuple[chex.Array, EnvParams]:
@@ -379,11 +398,18 @@ def _stop_zone(env: ShieldedEnv, params: EnvParams) -> tuple[chex.Array, EnvPara
     return rules, params.replace(rules=rules)
 
 
-def _slow_down(cfg: ShieldConfig, mem: ShieldMemory) -> chex.Array:
-    """(n, 1) the speed fraction the slow-down zone leaves each crane."""
-    r = cfg.rules
-    depth = jnp.clip(mem.margin / max(r.slow_down_m, 1e-9), 0.0, 1.0)
-    return (r.slow_down_speed + (1.0 - r.slow_down_speed) * depth)[:, None]
+def _slow_down(env: ShieldedEnv, params: EnvParams, state: EnvState) -> chex.Array:
+    """(n, 1) the speed fraction the slow-down zone leaves each crane: from its clearances as
+    the environment measured them at its last step, beyond the stop zone, to the site (but for
+    a load inside its corridor, which keeps the corridor's rule) and to the other crane; 1 at
+    ``slow_down_m`` or more, ``slow_down_speed`` at the stop zone and before an episode's first
+    step."""
+    zone, mem = env.guard.rules, state.shield
+    rules, _ = _stop_zone(env, params)
+    site = jnp.where(mem.seen_site == -jnp.inf, jnp.inf, mem.seen_site - rules[0])
+    margin = jnp.where(_seen_now(state), jnp.minimum(site, mem.seen_apart - rules[1]), 0.0)
+    depth = jnp.clip(margin / max(zone.slow_down_m, 1e-9), 0.0, 1.0)
+    return (zone.slow_down_speed + (1.0 - zone.slow_down_speed) * depth)[:, None]
 
 
 def _options(wanted: chex.Array) -> chex.Array:

@@ -68,11 +68,11 @@ class ShieldMemory:
     """What the anti-collision shield (``liftpath.shield``) carries from step to step; an
     environment without a shield keeps it as it starts."""
 
-    margin: chex.Array  # (n,) least margin [m] of the braking envelope last accepted
     held: chex.Array  # (n,) bool: the shield braked the crane instead of its command
     backing: chex.Array  # (n,) int32 control steps of backing off left
     retreat: chex.Array  # (n, 3) the command the crane backs off with
-    # the clearances the environment found at its last step, for the shield's quick test:
+    # the clearances the environment found at its last step, for the slow-down zone and the
+    # shield's quick test:
     seen_t: chex.Array  # () int32 the step they belong to (-1: none)
     seen_q: chex.Array  # (n, 3) the configuration they belong to
     seen_site: chex.Array  # (n,) least distance to the site [m], at most the cap; -inf: unusable
@@ -82,7 +82,6 @@ class ShieldMemory:
     def fresh(cls, n: int) -> ShieldMemory:
         """At a start: every crane stands still, nothing held (the first step starts slowly)."""
         return cls(
-            margin=jnp.zeros((n,)),
             held=jnp.zeros((n,), bool),
             backing=jnp.zeros((n,), jnp.int32),
             retreat=jnp.zeros((n, 3)),
