@@ -19,14 +19,17 @@ braking needs no check). Where only one crane may move, it moves; where
 either may but not both, the one with right of way (``rules.shield.priority``) does. When both
 stand held, the other backs off (its command reversed) for ``back_off_steps`` steps.
 
-The slow-down zone: the least margin of the envelope accepted at one step scales the next
-command, linearly from full speed at ``slow_down_m`` to ``slow_down_speed`` at the stop zone.
+The slow-down zone: each crane's clearances as the environment measured them at its last step,
+beyond the stop zone, scale its command, linearly from full speed at ``slow_down_m`` to
+``slow_down_speed`` at the stop zone (as a site's anti-collision system measures its zones from
+where the crane is).
 
 Cheap where nothing is near (``_checked_envelopes``): a bound from the clearances the
-environment measured at its last step decides most steps without a query, the commands' own
-envelope most of the rest, and every option is checked only where the commands are refused;
-over a batch each check runs only for the environments that need it. The commands are those of
-checking every option at every step (``ShieldConfig.quick`` false).
+environment measured at its last step decides most steps without a query, queries of the
+envelope's first steps (the braking after them bounded) most of the rest, the commands' whole
+envelope nearly all the others, and every option is checked only where the commands are
+refused; over a batch each check runs only for the environments that need it. The commands are
+those of checking every option at every step (``ShieldConfig.quick`` false).
 """
 
 from __future__ import annotations
@@ -320,7 +323,7 @@ def _checked_envelopes(env: ShieldedEnv) -> jax.custom_batching.custom_vmap:
     (the whole batch at once where over half of it needs the check), so its cost follows how
     many come near something: with random commands in stage C3 about 15 % of the steps need a
     query, 2 % the whole envelope, and 1 % every option. A policy that slews at full speed is
-    always within reach of something by the bound, so for it the queries do nearly all the work.
+    always within reach of something by the bound, so for it the checks that query do the work.
     """
     tests = [functools.partial(_queried_test, env, k) for k in QUERIED_STEPS]
     tests.append(lambda *args: envelope(env, *args)[0])
